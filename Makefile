@@ -1,0 +1,24 @@
+# The two commands of the README, plus benchmarks. Each sets up .venv from uv.lock first.
+.PHONY: demo test test-fast bench venv clean
+
+demo:
+	@scripts/bootstrap.sh
+	.venv/bin/omniclone demo --out outputs/demo
+
+test:
+	@scripts/bootstrap.sh --extra test
+	OMP_NUM_THREADS=1 .venv/bin/python -m pytest
+
+test-fast:
+	@scripts/bootstrap.sh --extra test
+	OMP_NUM_THREADS=1 .venv/bin/python -m pytest -m "not slow"
+
+bench:
+	@scripts/bootstrap.sh
+	@for b in benchmarks/[a-z]*.py; do echo "== $$b"; OMP_NUM_THREADS=1 .venv/bin/python $$b || exit 1; done
+
+venv:
+	@scripts/bootstrap.sh --extra test
+
+clean:
+	rm -rf .venv .tools outputs .pytest_cache

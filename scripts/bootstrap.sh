@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# Make the project's virtual environment (.venv) from uv.lock on a fresh machine.
+#   scripts/bootstrap.sh [--extra test]
+# Finds Python 3.12, installs uv if it is missing (into .tools/), syncs .venv exactly to the lock
+# file, and installs the OSMesa library MuJoCo renders with on a machine without a GPU.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+UV_VERSION="0.13.8"
+extras=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --extra) extras+=(--extra "$2"); shift 2 ;;
+    *) echo "bootstrap: unknown argument $1" >&2; exit 2 ;;
+  esac
+done
+
+is_py312() { [ -x "$1" ] && "$1" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 12))' 2>/dev/null; }
+
+find_python() {
+  local c
+  if [ -n "${PYTHON:-}" ] && is_py312 "$(command -v "$PYTHON" || echo "$PYTHON")"; then command -v "$PYTHON" || echo "$PYTHON"; return; fi
+  if command -v python3.12 >/dev/null 2>&1 && is_py312 "$(command -v python3.12)"; then
+    # pyenv shims need the version selected; resolve to the real interpreter when pyenv is present
+    if command -v pyenv >/dev/null 2>&1; then
+      c="$(PYENV_VERSION="$(pyenv versions --bare 2>/dev/null | grep -E '^3\.12' | tail -1)" pyenv which python3.12 2>/dev/null || true)"
+      if [ -n "$c" ] && is_py312 "$c"; then echo "$c"; return; fi
+    fi
+    command -v python3.12; return
+  fi
+  for c in "$(pyenv root 2>/dev/null || echo "$HOME/.pyenv")"/versions/3.12*/bin/python3.12 /usr/local/bin/python3.12 /usr/bin/python3.12; do
+    if is_py312 "$c"; then echo "$c"; return; fi
+  done
+  echo "bootstrap: Python 3.12 not found (lerobot 0.6.1 needs 3.12). Install it or set PYTHON=/path/to/python3.12" >&2
+  exit 1
+}
+
+find_uv() {
+  if command -v uv >/dev/null 2>&1; then command -v uv; return; fi
+  if [ ! -x .tools/uv/bin/uv ]; then
+    echo "bootstrap: installing uv $UV_VERSION into .tools/uv" >&2
+    "$PY" -m venv .tools/uv
+    .tools/uv/bin/python -m pip install -q --disable-pip-version-check "uv==$UV_VERSION"
+  fi
+  echo "$PWD/.tools/uv/bin/uv"
+}
+
+ensure_osmesa() {
+  if ldconfig -p 2>/dev/null | grep -q 'libOSMesa\.so'; then return; fi
+  if ls /dev/nvidia0 /dev/dri/renderD* >/dev/null 2>&1; then return; fi  # EGL on a GPU renders instead
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "bootstrap: installing libosmesa6 (offscreen rendering for MuJoCo without a GPU)" >&2
+    apt-get install -y -q libosmesa6 >/dev/null 2>&1 || { apt-get update -q >/dev/null 2>&1 && apt-get install -y -q libosmesa6 >/dev/null; }
+  else
+    echo "bootstrap: warning: libOSMesa is missing; camera rendering needs it (e.g. sudo apt-get install libosmesa6)" >&2
+  fi
+}
+
+PY="$(find_python)"
+UV="$(find_uv)"
+stamp=".venv/.omniclone-sync"
+want="$(cat uv.lock pyproject.toml | sha256sum | cut -c1-16) ${extras[*]:-}"
+if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+  start=$(date +%s)
+  UV_PROJECT_ENVIRONMENT=.venv "$UV" sync --frozen --python "$PY" "${extras[@]}" --quiet
+  echo "$want" > "$stamp"
+  echo "bootstrap: .venv synced from uv.lock in $(( $(date +%s) - start )) s" >&2
+fi
+ensure_osmesa
