@@ -46,7 +46,7 @@ find_uv() {
 }
 
 ensure_osmesa() {
-  if ldconfig -p 2>/dev/null | grep -q 'libOSMesa\.so'; then return; fi
+  if { ldconfig -p 2>/dev/null || /sbin/ldconfig -p 2>/dev/null; } | grep -q "libOSMesa\.so"; then return; fi
   if ls /dev/nvidia0 /dev/dri/renderD* >/dev/null 2>&1; then return; fi  # EGL on a GPU renders instead
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
     echo "bootstrap: installing libosmesa6 (offscreen rendering for MuJoCo without a GPU)" >&2

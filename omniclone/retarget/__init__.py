@@ -1,0 +1,1 @@
+"""Human motion onto the G1: skeletons, subject-agnostic scaling, IK, streaming retargeting."""
