@@ -121,13 +121,18 @@ class G1IK:
         iterations: int = 2,
         posture: np.ndarray | None = None,
         fix_root: bool = False,
+        posture_weight: float | np.ndarray | None = None,
     ) -> IKState:
-        """Move `init` towards the tasks. `dt` (s) enables the joint velocity limits for that time step."""
+        """Move `init` towards the tasks. `dt` (s) enables the joint velocity limits for that time step.
+
+        `posture_weight` (scalar or per joint) overrides the config's pull towards `posture` for this call.
+        """
         pin = self.pin
         cfg = self.config
         q = self.kin.to_pinocchio_q(init.root_pos, init.root_quat, init.joint_pos)
         joints = np.asarray(init.joint_pos, dtype=np.float64).copy()
         posture = DEFAULT_JOINT_POS if posture is None else np.asarray(posture, dtype=np.float64)
+        w_post = cfg.posture_weight if posture_weight is None else posture_weight
         nv = self._nv
         budget_lo = np.full(nv, -np.inf)
         budget_hi = np.full(nv, np.inf)
@@ -158,8 +163,8 @@ class G1IK:
             H = A.T @ Aw + cfg.damping * np.eye(nv)
             g = -(Aw.T @ b)
             # posture regularisation on the joints
-            H[self._vidx, self._vidx] += cfg.posture_weight
-            g[self._vidx] -= cfg.posture_weight * (posture - joints)
+            H[self._vidx, self._vidx] += w_post
+            g[self._vidx] -= w_post * (posture - joints)
             lo = budget_lo - spent
             hi = budget_hi - spent
             lo[self._vidx] = np.maximum(lo[self._vidx], self._lower - joints)

@@ -1,0 +1,77 @@
+"""The G1's soles (from its MJCF collision capsules) and human foot contact detection.
+
+The lowest sole point of a posed G1 decides whether a foot sinks into or floats above the floor;
+the human's contact weight (foot low and slow) decides when a robot foot must stay planted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from omniclone import rotations as rot
+from omniclone.embodiment.bodies import FOOT_GEOM_PATTERN
+
+
+@dataclass(frozen=True)
+class SoleGeometry:
+    """Sphere centres (n, 3) in the ankle-roll link frame that sweep the foot's collision capsules, and their radius."""
+
+    centres: np.ndarray
+    radius: float
+
+
+@lru_cache(maxsize=1)
+def sole_geometry() -> SoleGeometry:
+    """The two end spheres of each foot capsule of the left foot (the right foot's are the same in its own frame)."""
+    import re
+
+    import mujoco
+
+    from omniclone.embodiment.assets import g1_mjcf_path
+
+    model = mujoco.MjModel.from_xml_path(str(g1_mjcf_path()))
+    centres, radii = [], []
+    for g in range(model.ngeom):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+        if not re.match(FOOT_GEOM_PATTERN, name) or not name.startswith("left"):
+            continue
+        if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_CAPSULE:
+            raise ValueError(f"{g1_mjcf_path()}: foot geom {name} is not a capsule; sole model assumes capsules")
+        axis = rot.quat_apply(model.geom_quat[g], np.array([0.0, 0.0, 1.0]))
+        half = model.geom_size[g][1]
+        centres += [model.geom_pos[g] + half * axis, model.geom_pos[g] - half * axis]
+        radii.append(model.geom_size[g][0])
+    if not centres:
+        raise ValueError(f"{g1_mjcf_path()}: no foot collision capsules matching {FOOT_GEOM_PATTERN}")
+    return SoleGeometry(np.array(centres), float(np.max(radii)))
+
+
+def lowest_sole_points(foot_pos: np.ndarray, foot_quat: np.ndarray) -> np.ndarray:
+    """Height of the lowest sole point of each foot, from ankle-roll link poses (..., 2, 3) and (..., 2, 4)."""
+    sole = sole_geometry()
+    c = sole.centres  # (n, 3)
+    # z row of each rotation matrix, then z of every sphere centre
+    w, x, y, z = np.moveaxis(foot_quat, -1, 0)
+    row_z = np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1)
+    heights = foot_pos[..., 2:3] + row_z @ c.T
+    return heights.min(axis=-1) - sole.radius
+
+
+@dataclass(frozen=True)
+class ContactThresholds:
+    """A human foot is planted when it is low (clearance, m) and slow (horizontal speed, m/s); ramps between."""
+
+    clearance_full: float = 0.03
+    clearance_none: float = 0.05
+    speed_full: float = 0.4
+    speed_none: float = 0.6
+
+
+def contact_weight(clearance: np.ndarray, speed: np.ndarray, th: ContactThresholds = ContactThresholds()) -> np.ndarray:
+    """1 for a planted foot, 0 for a swinging one, linear ramps in clearance and speed in between."""
+    low = np.clip((th.clearance_none - clearance) / (th.clearance_none - th.clearance_full), 0.0, 1.0)
+    slow = np.clip((th.speed_none - speed) / (th.speed_none - th.speed_full), 0.0, 1.0)
+    return low * slow
