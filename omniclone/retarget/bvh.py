@@ -119,12 +119,13 @@ def read_bvh(path: str | Path) -> Bvh:
         text = path.read_text(errors="replace")
     except OSError as exc:
         raise MotionFormatError(path, "file", f"cannot be read ({exc})", "a readable .bvh file") from exc
-    match = re.search(r"^\s*MOTION\s*$", text, re.M)
-    if not text.lstrip().upper().startswith("HIERARCHY") or match is None:
+    lines = text.splitlines()
+    motion_at = next((i for i, ln in enumerate(lines) if ln.strip().upper() == "MOTION"), None)
+    if not text.lstrip().upper().startswith("HIERARCHY") or motion_at is None:
         raise MotionFormatError(path, "file", "no HIERARCHY ... MOTION sections", "a BVH file")
-    joints, num_channels = _parse_hierarchy(path, text[: match.start()])
-    motion_lines = text[match.end() :].splitlines()
-    header_line = text[: match.end()].count("\n") + 1
+    joints, num_channels = _parse_hierarchy(path, "\n".join(lines[:motion_at]))
+    motion_lines = lines[motion_at + 1 :]
+    header_line = motion_at + 1  # 1-based number of the MOTION line
     frames, frame_time, data_start = _parse_motion_header(path, motion_lines, header_line)
     data_lines = [ln for ln in motion_lines[data_start:] if ln.strip()]
     values = np.array(" ".join(data_lines).split(), dtype=np.float64) if data_lines else np.zeros(0)

@@ -62,12 +62,12 @@ def lowest_sole_points(foot_pos: np.ndarray, foot_quat: np.ndarray) -> np.ndarra
 
 @dataclass(frozen=True)
 class ContactThresholds:
-    """A human foot is planted when it is low (clearance, m) and slow (horizontal speed, m/s); ramps between."""
+    """A foot is planted when it is low (clearance, m) and slow (horizontal speed, m/s), both scaled to the G1."""
 
-    clearance_full: float = 0.03
-    clearance_none: float = 0.05
-    speed_full: float = 0.4
-    speed_none: float = 0.6
+    clearance_full: float = 0.022
+    clearance_none: float = 0.037
+    speed_full: float = 0.3
+    speed_none: float = 0.45
 
 
 def contact_weight(clearance: np.ndarray, speed: np.ndarray, th: ContactThresholds = ContactThresholds()) -> np.ndarray:

@@ -199,8 +199,8 @@ class StreamingRetargeter:
         required = np.array([KP[r] for r in REQUIRED_KEYPOINTS])
         if not bad[required].any():
             return k
-        if self._last_kp is None:
-            return None
+        if self._last_kp is None or bad[required].sum() > len(required) // 2:
+            return None  # nothing earlier to hold, or too little of the body seen to be this instant's pose
         fill = bad & np.all(np.isfinite(self._last_kp), axis=1)
         k = k.copy()
         k[fill] = self._last_kp[fill]

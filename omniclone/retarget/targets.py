@@ -96,7 +96,7 @@ class TargetBuilder:
         anchor[2] = g1.ankle_height + cal.leg_scale * (mid_hip[2] - cal.ankle_height)
         p = scale_keypoints(k, cal, anchor)
 
-        # foot contact of the human, at the human's own scale
+        # foot contact of the human
         feet = np.stack([k[KP["left_ankle"]], k[KP["right_ankle"]]])
         toes = np.stack([k[KP["left_toe"]], k[KP["right_toe"]]])
         clearance = feet[:, 2] - cal.ankle_height
@@ -107,7 +107,8 @@ class TargetBuilder:
         else:
             speed = np.linalg.norm(feet[:, :2] - self._prev_human_feet[:, :2], axis=1) / dt
         self._prev_human_feet = feet
-        contact = contact_weight(clearance, speed, self.thresholds)
+        # judged at the robot's scale, so operators of any size plant their feet at the same moments
+        contact = contact_weight(cal.leg_scale * clearance, cal.leg_scale * speed, self.thresholds)
         if self._contact is not None and dt:
             step = dt / self.contact_ramp_time
             contact = np.clip(contact, self._contact - step, self._contact + step)
