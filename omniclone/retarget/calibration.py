@@ -17,7 +17,7 @@ import numpy as np
 from omniclone.embodiment.bodies import BODY_INDEX
 from omniclone.embodiment.kinematics import g1_kinematics
 from omniclone.retarget.feet import lowest_sole_points
-from omniclone.retarget.skeleton import KP, REQUIRED_KEYPOINTS
+from omniclone.retarget.skeleton import G1_TARGET_OF_KEYPOINT, KP, REQUIRED_KEYPOINTS
 
 MID_HIP = "mid_hip"
 MID_SHOULDER = "mid_shoulder"
@@ -62,20 +62,7 @@ class G1Proportions:
         return self.segment_length[("left_hip", "left_knee")] + self.segment_length[("left_knee", "left_ankle")]
 
 
-_G1_POINT = {
-    "left_hip": "left_hip_roll_link",
-    "right_hip": "right_hip_roll_link",
-    "left_knee": "left_knee_link",
-    "right_knee": "right_knee_link",
-    "left_ankle": "left_ankle_roll_link",
-    "right_ankle": "right_ankle_roll_link",
-    "left_shoulder": "left_shoulder_roll_link",
-    "right_shoulder": "right_shoulder_roll_link",
-    "left_elbow": "left_elbow_link",
-    "right_elbow": "right_elbow_link",
-    "left_wrist": "left_wrist_yaw_link",
-    "right_wrist": "right_wrist_yaw_link",
-}
+_G1_POINT = {kp: link for kp, link in G1_TARGET_OF_KEYPOINT.items() if link is not None}
 
 
 @lru_cache(maxsize=1)
