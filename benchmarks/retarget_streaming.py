@@ -56,7 +56,7 @@ def main() -> None:
             f"Input: CMU 01_01.bvh (31-joint rig), {len(lat)} frames at 50 Hz pushed one by one into `StreamingRetargeter` "
             "(2 IK iterations per frame, warm started, joint and velocity limits, foot contact, floor correction, "
             "ReferenceFrame with body poses and velocities); best of 3 runs, one thread. Figures are the thread's CPU time "
-            "per frame, which other processes on a shared machine do not inflate; wall-clock figures of the same run beside them "
+            "per frame, which other processes on a shared machine inflate less than the wall clock (they still share caches and cores); wall-clock figures of the same run beside them "
             f"(load average during the run: {load:.1f} on {os.cpu_count()} cores).",
             "",
             "| figure | CPU time | wall clock | goal | verdict (CPU time) |",
