@@ -1,13 +1,19 @@
 """Sim2sim: the same actions for 2 s in mjlab's G1 tracking environment (MuJoCo Warp, CPU) and in G1Sim.
 
-Both start from the state mjlab resets to. mjlab integrates in float32 (MuJoCo Warp), G1Sim in float64
-(MuJoCo C), so bit equality is not expected. Measured here: joint angles agree to ~1e-6 rad until the
-foot contacts first change (~0.3 s), where a contact appearing one substep apart shifts them by ~4e-3 rad;
-over the full 2 s (the robot sags onto its knees under these open-loop actions) the largest joint
-difference is ~0.05 rad and the pelvis ~0.5 cm. Tolerances: 1e-4 rad over the first 0.25 s,
-0.1 rad and 3 cm over 2 s.
+mjlab integrates in float32 (MuJoCo Warp), G1Sim in float64 (MuJoCo C), and MuJoCo Warp on the CPU is
+not bit-reproducible from run to run, so the comparison has two parts:
+- one-step (teacher-forced): G1Sim is put in mjlab's state before every step and must land where mjlab
+  lands. This isolates the model (gains, armature, contacts, solver, timing). Measured here: median
+  ~1e-7 rad, worst ~2e-3 rad at the violent contacts after the robot sags onto its knees.
+- free-running: both roll out from the same start. Until the foot contacts first change (~0.3 s) they
+  usually agree to ~1e-6 rad (once in a while to ~1e-2 rad, when mjlab's run differs at the first
+  contact); afterwards contact events a substep apart make the open-loop fall chaotic, and
+  over 2 s the runs end 0.02-0.15 rad and 0.2-4 cm apart (varying run to run).
+Tolerances: one-step median < 1e-5 rad and max < 1e-2 rad; free-running < 2e-2 rad over the first
+0.25 s, and < 0.3 rad / 8 cm over 2 s.
 """
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -38,33 +44,48 @@ def test_same_actions_same_trajectory_in_mjlab_and_g1sim(tmp_path):
     cfg.scene.num_envs = 1
     cfg.events = {}  # no pushes, no randomised friction or CoM, no encoder bias
     cfg.terminations = {k: v for k, v in cfg.terminations.items() if k == "time_out"}
+    rng = np.random.default_rng(0)
+    t = np.arange(STEPS) * 0.02
+    actions = 0.3 * np.sin(2 * np.pi * 0.7 * t[:, None] + rng.uniform(0, 2 * np.pi, 29)[None])
+
     env = ManagerBasedRlEnv(cfg, device="cpu")
     try:
         env.reset()
-        term = env.action_manager.get_term("joint_pos")
-        assert tuple(term.target_names) == JOINT_NAMES
-        sim = G1Sim(G1SimConfig(with_head=False))
-        sim.data.qpos[:] = env.sim.data.qpos[0].cpu().numpy()
-        sim.data.qvel[:] = env.sim.data.qvel[0].cpu().numpy()
-
-        rng = np.random.default_rng(0)
-        t = np.arange(STEPS) * 0.02
-        actions = 0.3 * np.sin(2 * np.pi * 0.7 * t[:, None] + rng.uniform(0, 2 * np.pi, 29)[None])
-        ours, theirs = [], []
+        assert tuple(env.action_manager.get_term("joint_pos").target_names) == JOINT_NAMES
+        qpos = [env.sim.data.qpos[0].cpu().numpy().astype(np.float64)]
+        qvel = [env.sim.data.qvel[0].cpu().numpy().astype(np.float64)]
         for k in range(STEPS):
             env.step(torch.tensor(actions[k : k + 1], dtype=torch.float32))
-            sim.step(DEFAULT_JOINT_POS + ACTION_SCALE * actions[k])
-            theirs.append(env.sim.data.qpos[0].cpu().numpy().astype(np.float64))
-            ours.append(sim.data.qpos.copy())
+            qpos.append(env.sim.data.qpos[0].cpu().numpy().astype(np.float64))
+            qvel.append(env.sim.data.qvel[0].cpu().numpy().astype(np.float64))
     finally:
         env.close()
-    ours, theirs = np.array(ours), np.array(theirs)
-    joint_err = np.abs(ours[:, 7:] - theirs[:, 7:]).max(axis=1)
-    root_err = np.linalg.norm(ours[:, :3] - theirs[:, :3], axis=1)
-    np.set_printoptions(precision=4)
-    print("joint error every 0.1 s:", joint_err[4::5])
-    print(f"sim2sim: joint error max {joint_err[:12].max():.2e} rad over 0.25 s, {joint_err.max():.3f} rad over 2 s; "
-          f"pelvis {root_err.max() * 100:.2f} cm")
-    assert joint_err[:12].max() < 1e-4
-    assert joint_err.max() < 0.1
-    assert root_err.max() < 0.03
+    qpos, qvel = np.array(qpos), np.array(qvel)
+    targets = DEFAULT_JOINT_POS + ACTION_SCALE * actions
+
+    sim = G1Sim(G1SimConfig(with_head=False))
+    one_step = np.zeros(STEPS)
+    for k in range(STEPS):
+        sim.data.qpos[:], sim.data.qvel[:] = qpos[k], qvel[k]
+        mujoco.mj_forward(sim.model, sim.data)
+        sim.step(targets[k])
+        one_step[k] = np.abs(sim.data.qpos[7:] - qpos[k + 1, 7:]).max()
+
+    sim.data.qpos[:], sim.data.qvel[:] = qpos[0], qvel[0]
+    mujoco.mj_forward(sim.model, sim.data)
+    free = [sim.data.qpos.copy()]
+    for k in range(STEPS):
+        sim.step(targets[k])
+        free.append(sim.data.qpos.copy())
+    free = np.array(free)
+    joint_err = np.abs(free[1:, 7:] - qpos[1:, 7:]).max(axis=1)
+    root_err = np.linalg.norm(free[1:, :3] - qpos[1:, :3], axis=1)
+    print(
+        f"sim2sim one-step: median {np.median(one_step):.1e} rad, max {one_step.max():.1e} rad; free-running: "
+        f"{joint_err[:12].max():.1e} rad over 0.25 s, {joint_err.max():.3f} rad and pelvis {100 * root_err.max():.2f} cm over 2 s"
+    )
+    assert np.median(one_step) < 1e-5
+    assert one_step.max() < 1e-2
+    assert joint_err[:12].max() < 2e-2
+    assert joint_err.max() < 0.3
+    assert root_err.max() < 0.08
