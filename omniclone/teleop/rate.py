@@ -1,0 +1,96 @@
+"""A fixed-rate loop clock with absolute deadlines, and the real-time settings a Python process can take.
+
+`FixedRateClock.wait()` returns at the next deadline start + k * period on the monotonic clock:
+it sleeps until `spin_s` before the deadline, then spins, so the wake-up does not depend on the
+kernel's timer slack or the sleep's overshoot. Deadlines never drift with the loop's own work;
+a tick that wakes more than a period late is an overrun and the missed deadlines are skipped
+(no burst of catch-up ticks).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import os
+import sys
+import time
+from dataclasses import dataclass
+
+from omniclone.teleop.clock import monotonic_ns
+
+DEFAULT_SPIN_S: float = 0.0008
+_PR_SET_TIMERSLACK = 29
+
+
+@dataclass(frozen=True)
+class Tick:
+    index: int  # deadline number since the start
+    deadline_ns: int
+    woke_ns: int
+    missed: int  # deadlines skipped before this one (0 unless overrun)
+
+    @property
+    def lateness_ns(self) -> int:
+        return self.woke_ns - self.deadline_ns
+
+
+class FixedRateClock:
+    """Wakes a loop at start + k * period (absolute deadlines on the monotonic clock)."""
+
+    def __init__(self, rate_hz: float, *, spin_s: float = DEFAULT_SPIN_S, start_ns: int | None = None) -> None:
+        if not rate_hz > 0:
+            raise ValueError(f"rate must be positive, got {rate_hz} Hz")
+        self.period_ns = int(round(1e9 / rate_hz))
+        self.spin_ns = int(spin_s * 1e9)
+        self.start_ns = monotonic_ns() + self.period_ns if start_ns is None else start_ns
+        self.index = 0
+        self.overruns = 0  # ticks that woke a full period or more late
+        self.missed = 0  # deadlines skipped in all
+
+    def wait(self) -> Tick:
+        """Block until the next deadline; returns it with the actual wake time."""
+        deadline = self.start_ns + self.index * self.period_ns
+        now = monotonic_ns()
+        remaining = deadline - now - self.spin_ns
+        if remaining > 0:
+            time.sleep(remaining * 1e-9)
+        now = monotonic_ns()
+        while now < deadline:
+            now = monotonic_ns()
+        missed = 0
+        index = self.index
+        late = now - deadline
+        if late >= self.period_ns:  # overrun: this tick stands for the latest deadline passed, the others are skipped
+            missed = late // self.period_ns
+            deadline += missed * self.period_ns
+            index += missed
+            self.overruns += 1
+            self.missed += missed
+        tick = Tick(index, deadline, now, missed)
+        self.index = index + 1
+        return tick
+
+
+def set_timer_slack(ns: int = 1) -> bool:
+    """Shrink this thread's timer slack (Linux: 50 us by default) so sleeps end closer to their deadline."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        return libc.prctl(_PR_SET_TIMERSLACK, ctypes.c_ulong(ns), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def set_realtime_priority(priority: int = 50) -> str:
+    """Put the calling thread under SCHED_FIFO at `priority` if the system permits; returns what happened."""
+    if not hasattr(os, "sched_setscheduler"):
+        return "real-time scheduling is not available on this platform"
+    try:
+        top = os.sched_get_priority_max(os.SCHED_FIFO)
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(min(priority, top)))
+    except PermissionError:
+        return "SCHED_FIFO not permitted (needs CAP_SYS_NICE or an rtprio limit); running at normal priority"
+    except OSError as exc:
+        return f"SCHED_FIFO refused ({exc.strerror}); running at normal priority"
+    return f"SCHED_FIFO priority {min(priority, top)}"

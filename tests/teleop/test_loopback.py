@@ -1,0 +1,94 @@
+"""The real link over loopback sockets: exact frames on a clean link; under loss, duplication, reordering, delay,
+jitter and garbage the loop keeps its period, holds the last good frame, and its counters match what the relay did."""
+
+import numpy as np
+import pytest
+
+from omniclone.embodiment import DEFAULT_JOINT_POS
+from omniclone.teleop.faults import FaultConfig
+from omniclone.teleop.supervisor import SAFE_HOLD, TRACKING, SupervisorConfig
+from tests.teleop.pipeline import PERIOD_NS, run_pipeline
+
+
+def _check_targets_follow_frames_or_hold(p):
+    """Every tick's PD targets are either the joints of the frame released at it, or exactly the previous tick's."""
+    tracked = [r for r in p.server.history if r.mode == TRACKING]
+    assert tracked, "never tracked"
+    prev = None
+    sequences = []
+    for r in tracked:
+        if r.fresh:
+            np.testing.assert_array_equal(r.joint_targets, p.sender.joints[r.sequence])
+            sequences.append(r.sequence)
+        elif prev is not None and prev.mode == TRACKING:
+            np.testing.assert_array_equal(r.joint_targets, prev.joint_targets)  # zero-order hold
+            assert r.sequence == prev.sequence
+        prev = r
+    assert all(b > a for a, b in zip(sequences, sequences[1:])), "frames went backwards"
+    return sequences
+
+
+def _check_period(p, seconds):
+    r = p.report
+    assert r["overruns"] == 0 and r["missed_deadlines"] == 0
+    ticks = [h.index for h in p.server.history]
+    assert ticks == list(range(ticks[0], ticks[0] + len(ticks)))  # no deadline skipped
+    assert len(ticks) == pytest.approx(seconds * 50, abs=2)
+    lateness = np.array([h.woke_ns - h.deadline_ns for h in p.server.history])
+    assert lateness.min() >= 0 and lateness.max() < PERIOD_NS
+
+
+def test_clean_link_delivers_every_frame_exactly_with_the_fifo_delay():
+    p = run_pipeline(2.0, phase_ms=7.0, tail_s=0.7)
+    r = p.report
+    _check_period(p, 3.3)
+    assert r["receiver"]["accepted"] == p.sent.frames == r["receiver"]["datagrams"] > 90
+    assert r["receiver"]["rejected"] == 0 and r["controller_errors"] == 0
+    sequences = _check_targets_follow_frames_or_hold(p)
+    assert len(sequences) >= p.sent.frames - 3  # each frame reaches its own PD target (a few at the end may not)
+    lat = r["latency"]
+    # captured 7 ms after a server tick, due 20 ms later, released at the tick after: 33 ms to the PD target
+    assert 31.0 < lat["end_to_end_p50_ms"] < 37.0 and lat["end_to_end_max_ms"] < 45.0
+    assert lat["overhead_p50_ms"] < 5.0 and r["latency_exact_clock"]
+    modes = [c["new"] for c in r["mode_changes"]]
+    assert modes == [TRACKING, SAFE_HOLD]  # the stream ended: stale timeout, safe hold
+
+
+def test_faulty_link_never_misses_a_period_and_counts_what_happened():
+    faults = FaultConfig(loss=0.3, duplicate=0.1, reorder=0.1, delay_s=0.005, jitter_s=0.095, garbage_every_s=0.25, garbage_burst=4, seed=3)
+    p = run_pipeline(3.0, faults=faults, supervisor=SupervisorConfig(stale_timeout_s=0.5, ramp_s=0.0), tail_s=0.8)
+    _check_period(p, 4.4)
+    r, rx, relay = p.report, p.report["receiver"], p.relay.counters
+    assert r["controller_errors"] == 0
+    # every datagram the relay delivered arrived and was judged once
+    assert rx["datagrams"] == relay.forwarded + relay.malformed
+    wire_rejected = sum(v for k, v in rx.items() if k.startswith("wire_"))
+    assert wire_rejected == relay.malformed > 20
+    assert rx["wire_nonfinite"] == relay.garbage["nonfinite"] and rx["wire_version"] == relay.garbage["version"]
+    # random garbage shorter than a header fails on its size before its magic
+    assert rx["wire_size"] == relay.garbage["truncated"] + relay.garbage["oversized"] + relay.garbage["magic"] - rx["wire_magic"]
+    assert rx["accepted"] + rx["duplicate"] + rx["out_of_order"] == relay.forwarded
+    assert rx["duplicate"] >= 1 and rx["out_of_order"] >= 1 and rx["old_session"] == 0 and rx["address"] == 0
+    unique_delivered = relay.received - relay.dropped
+    assert rx["accepted"] <= unique_delivered
+    assert 0.2 < relay.dropped / relay.received < 0.4
+    assert r["buffer"]["held"] > 10  # losses and late packets were bridged by holding the last frame
+    sequences = _check_targets_follow_frames_or_hold(p)
+    assert len(sequences) > 0.25 * p.sent.frames  # with jitter of 5 periods, many frames arrive overtaken
+    modes = [c["new"] for c in r["mode_changes"]]
+    assert modes[0] == TRACKING and modes[-1] == SAFE_HOLD
+
+
+def test_blackout_goes_to_safe_hold_and_resumes():
+    faults = FaultConfig(blackouts=((0.8, 1.8),), seed=1)
+    p = run_pipeline(3.0, faults=faults, supervisor=SupervisorConfig(stale_timeout_s=0.3, safe_hold="stand", ramp_s=0.2), tail_s=0.0)
+    _check_period(p, 3.6)
+    changes = p.report["mode_changes"]
+    assert [c["new"] for c in changes][:3] == [TRACKING, SAFE_HOLD, TRACKING]
+    went_stale = (changes[1]["time_ns"] - changes[0]["time_ns"]) / 1e9
+    assert 0.8 + 0.3 - 0.1 < went_stale < 0.8 + 0.3 + 0.2  # the stale timeout after the last packet
+    hold = [h for h in p.server.history if h.mode == SAFE_HOLD and h.woke_ns > changes[1]["time_ns"] + 0.3e9 and h.woke_ns < changes[2]["time_ns"]]
+    assert len(hold) > 10
+    for h in hold:  # ramp finished: PD to the default standing pose
+        np.testing.assert_allclose(h.joint_targets, DEFAULT_JOINT_POS, atol=1e-12)
+    assert p.report["mode"] == TRACKING

@@ -1,0 +1,130 @@
+"""Sequence filtering, clock mapping, the FIFO / zero-order hold, the fixed-rate clock and the supervisor, on synthetic time."""
+
+import time
+
+import numpy as np
+import pytest
+
+from omniclone.embodiment import DEFAULT_JOINT_POS
+from omniclone.sim import G1Sim
+from omniclone.teleop import sequence as seq
+from omniclone.teleop.buffer import BufferTick, FrameBuffer, FrameStamps
+from omniclone.teleop.clock import ClockMap, clock_domain_id
+from omniclone.teleop.rate import FixedRateClock
+from omniclone.teleop.supervisor import SAFE_HOLD, TRACKING, ReferenceSupervisor, SupervisorConfig
+from tests.helpers import swaying_clip
+
+MS = 1_000_000
+
+
+def test_sequence_filter_says_why():
+    f = seq.SequenceFilter()
+    assert [f.check(1, s) for s in (10, 11, 13)] == [seq.ACCEPT] * 3
+    assert f.check(1, 12) == seq.OUT_OF_ORDER
+    assert f.check(1, 11) == seq.DUPLICATE
+    assert f.check(2, 13) == seq.OLD_SESSION  # a replayed or stale session
+    assert f.check(2, 100) == seq.ACCEPT and f.session == 2  # a restarted sender numbers above
+    assert f.check(1, 14) == seq.OLD_SESSION
+
+
+def test_clock_map_exact_on_one_machine_and_fastest_path_across():
+    m = ClockMap(window_s=1.0)
+    m.observe(clock_domain_id(), 1000 * MS, 1003 * MS)
+    m.observe(clock_domain_id(), 1020 * MS, 1021 * MS)
+    assert m.same_domain and m.account_local(5) == 5 and m.offset_ns == 1 * MS
+    other = ClockMap(window_s=1.0)
+    for k, delay in enumerate([30, 12, 25, 18]):
+        other.observe(clock_domain_id() ^ 1, 5_000 * MS + k * 20 * MS, k * 20 * MS + delay * MS)
+    assert not other.same_domain and other.offset_ns == -5_000 * MS + 12 * MS
+    other.observe(clock_domain_id() ^ 1, 5_000 * MS + 2_000 * MS, 2_000 * MS + 15 * MS)  # old minimum expired
+    assert other.offset_ns == -5_000 * MS + 15 * MS
+
+
+def _frames(n):
+    clip = swaying_clip(seconds=n / 50)
+    return [clip.frame(i, with_bodies=False) for i in range(n)]
+
+
+def test_fifo_fixed_delay_zero_order_hold_skip_and_lookahead():
+    frames = _frames(12)
+    buf = FrameBuffer(depth=3, period_s=0.02)  # 40 ms deliberate delay
+    assert buf.delay_ns == 40 * MS
+    released = []
+
+    def push(i, arrive_ms):
+        buf.push(i, 1, frames[i], capture_local_ns=i * 20 * MS, stamps=FrameStamps(buffered=arrive_ms * MS))
+
+    for i in range(4):
+        push(i, i * 20 + 1)
+    t = buf.tick(65 * MS, horizon=2)  # due: captures <= 25 ms -> frames 0 and 1; 0 is skipped
+    assert t.fresh and t.current.sequence == 1 and t.skipped == 1 and t.depth == 2
+    assert t.lookahead[0] is frames[2] and t.lookahead[1] is frames[3]
+    released.append(t.current.sequence)
+    # frames 4 and 5 are lost; ticks keep holding frame 3 once it has been released
+    for now in (85, 105, 125, 145):
+        t = buf.tick(now * MS, horizon=1)
+        released.append(t.current.sequence)
+    assert released == [1, 2, 3, 3, 3] and buf.counters.held == 2
+    assert t.lookahead == [frames[3]]  # nothing queued: the look-ahead repeats the last frame
+    # a burst after a stall: 6..9 arrive together; the newest due one is tracked at once
+    for i in range(6, 10):
+        push(i, 190)
+    t = buf.tick(205 * MS)
+    assert t.current.sequence == 8 and t.skipped == 2 and t.current.stamps.released == 205 * MS
+    assert buf.counters.pushed == 8 and buf.counters.released == 4 and buf.counters.skipped == 3 and len(buf) == 1
+
+
+def test_fifo_capacity_bounds_the_queue():
+    frames = _frames(5)
+    buf = FrameBuffer(depth=1, period_s=0.02, capacity=3)
+    for i in range(5):
+        buf.push(i, 1, frames[i], 10**12, FrameStamps())  # far in the future
+    assert len(buf) == 3 and buf.counters.overflow == 2
+    assert buf.tick(0).current is None and buf.counters.empty == 1
+
+
+def test_fixed_rate_clock_keeps_absolute_deadlines_and_counts_overruns():
+    clock = FixedRateClock(100.0)
+    ticks = [clock.wait() for _ in range(10)]
+    assert [t.deadline_ns - clock.start_ns for t in ticks] == [k * 10 * MS for k in range(10)]
+    assert all(0 <= t.lateness_ns < 10 * MS for t in ticks)
+    time.sleep(0.025)  # the loop's work overran by two periods
+    late = clock.wait()
+    assert late.missed >= 1 and clock.overruns == 1 and 0 <= late.lateness_ns < 10 * MS
+    nxt = clock.wait()
+    assert nxt.index == late.index + 1 and nxt.lateness_ns < 10 * MS
+
+
+def test_supervisor_ramps_in_goes_to_safe_hold_and_resumes():
+    sim = G1Sim()
+    state = sim.reset()
+    cfg = SupervisorConfig(stale_timeout_s=0.2, safe_hold="stand", ramp_s=0.1)
+    sup = ReferenceSupervisor(cfg, state)
+    frames = _frames(60)
+    from omniclone.teleop.buffer import BufferedFrame
+
+    def tick(i, fresh=True):
+        return BufferTick(BufferedFrame(i, 1, frames[i], 0), fresh, 0, [], 0)
+
+    empty = BufferTick(None, False, 0, [], 0)
+    np.testing.assert_allclose(sup.step(0, empty, None, state)[0].joint_pos, DEFAULT_JOINT_POS)
+    outs = [sup.step(k * 20 * MS, tick(k), k * 20 * MS, state)[0].joint_pos for k in range(10)]
+    assert sup.mode == TRACKING
+    steps = np.abs(np.diff(np.array(outs), axis=0)).max()
+    assert steps < 0.05  # a smooth ramp into the stream (the stream itself moves < 0.02 rad per frame)
+    np.testing.assert_array_equal(outs[-1], frames[9].joint_pos)  # ramp over: the frame itself
+    last_accept = 9 * 20 * MS
+    k = 10
+    while sup.mode == TRACKING:
+        out = sup.step(k * 20 * MS, tick(9, fresh=False), last_accept, state)[0]
+        k += 1
+    assert sup.mode == SAFE_HOLD and (k - 1) * 20 * MS - last_accept > 0.2e9
+    for _ in range(10):
+        out = sup.step(k * 20 * MS, tick(9, fresh=False), last_accept, state)[0]
+        k += 1
+    np.testing.assert_allclose(out.joint_pos, DEFAULT_JOINT_POS)  # ramped to the standing pose
+    out = sup.step(k * 20 * MS, tick(30), k * 20 * MS, state)[0]
+    assert sup.mode == TRACKING and [c.new for c in sup.changes] == [TRACKING, SAFE_HOLD, TRACKING]
+    assert np.abs(out.joint_pos - DEFAULT_JOINT_POS).max() < 0.05  # resuming ramps too
+    with pytest.raises(ValueError, match="safe hold"):
+        SupervisorConfig(safe_hold="drop")
