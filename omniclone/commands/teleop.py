@@ -47,7 +47,7 @@ def register(subparsers) -> None:
     serve.add_argument("--duration", type=float, metavar="S", help="stop after this many seconds (default: until Ctrl-C)")
     serve.add_argument("--log", metavar="FILE", help="JSONL log (default outputs/teleop/serve-<time>.jsonl); a .summary.json is written beside it")
     serve.add_argument("--no-log", action="store_true", help="write no log")
-    serve.add_argument("--realtime", action="store_true", help="run the control loop under SCHED_FIFO where permitted")
+    serve.add_argument("--realtime", action="store_true", help="run the control loop (and the receiving thread, one level below) under SCHED_FIFO where permitted")
     serve.add_argument("--quiet", action="store_true", help="no live summary line")
     serve.set_defaults(handler=_serve)
 
@@ -70,6 +70,7 @@ def register(subparsers) -> None:
     send.add_argument("--no-bodies", action="store_true", help="leave body poses out (smaller packets; the server computes them)")
     send.add_argument("--no-velocities", action="store_true", help="leave velocities out (the server differences frames)")
     _auth_arguments(send, "send unauthenticated packets to a non-loopback address")
+    send.add_argument("--realtime", action="store_true", help="run the sending loop under SCHED_FIFO where permitted")
     send.add_argument("--quiet", action="store_true")
     send.set_defaults(handler=_send)
 
@@ -178,7 +179,7 @@ def _serve(args: argparse.Namespace) -> int:
     finally:
         robot.close()
     if args.realtime:
-        print(f"priority: {report['priority']}")
+        print(f"priority: loop {report['priority']}, receiver {report['receiver_priority']}")
     rx = report["receiver"]
     print(f"{report['ticks']} ticks, {report['overruns']} overruns; {rx['accepted']} of {rx['datagrams']} datagrams accepted; final mode {report['mode']}")
     return 0
@@ -218,7 +219,7 @@ def _send(args: argparse.Namespace) -> int:
             print(f"\r{n} frames sent", end="", file=sys.stderr, flush=True)
 
     try:
-        report = stream(source, sender, rate_hz=args.rate, duration_s=args.seconds, progress=progress)
+        report = stream(source, sender, rate_hz=args.rate, duration_s=args.seconds, progress=progress, realtime=args.realtime)
     except KeyboardInterrupt:
         print(file=sys.stderr)
         return 130
@@ -227,6 +228,8 @@ def _send(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(file=sys.stderr)
     print(f"sent {report.frames} frames in {report.seconds:.1f} s ({report.overruns} overruns, {report.send_errors} send errors)")
+    if args.realtime:
+        print(f"priority: {report.priority}")
     if report.last_error:
         print(f"last send error: {report.last_error}")
     return 0

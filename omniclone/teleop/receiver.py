@@ -20,6 +20,7 @@ from omniclone.teleop import sequence as seq
 from omniclone.teleop.address import DEFAULT_PORT, LOOPBACK_HOST, family_of, format_endpoint, is_loopback
 from omniclone.teleop.buffer import FrameBuffer, FrameStamps
 from omniclone.teleop.clock import ClockMap, monotonic_ns, realtime_to_monotonic_ns
+from omniclone.teleop.rate import set_realtime_priority
 from omniclone.teleop.reference import FrameKinematics, estimate_velocities
 from omniclone.teleop.wire import REASONS, WireError, decode
 
@@ -43,6 +44,7 @@ class ReceiverConfig:
     fill_bodies: bool = True  # compute body poses by FK for frames sent without them
     estimate_velocities: bool = True  # difference consecutive frames sent without velocities
     receive_buffer_bytes: int = 1 << 20
+    realtime_priority: int | None = None  # SCHED_FIFO priority for the receiving thread, where permitted
 
     def resolved_require_auth(self) -> bool:
         if self.require_auth is not None:
@@ -62,8 +64,9 @@ class ReceiverCounters:
     accepted: int = 0
     address: int = 0  # from a host that is not allowed
     sessions: int = 0  # sender sessions seen (restarts)
-    wire: Counter = field(default_factory=Counter)  # refused by the wire format, by reason
-    sequence: Counter = field(default_factory=Counter)  # refused by sequence, by outcome
+    # every key exists from the start, so other threads can read the counters while this one counts
+    wire: Counter = field(default_factory=lambda: Counter({r: 0 for r in REASONS + ("internal",)}))  # refused by the wire format
+    sequence: Counter = field(default_factory=lambda: Counter({s: 0 for s in SEQUENCE_OUTCOMES}))  # refused by sequence
 
     @property
     def rejected(self) -> int:
@@ -86,6 +89,7 @@ class Receiver:
     """UDP receiver thread feeding a `FrameBuffer`."""
 
     def __init__(self, config: ReceiverConfig, buffer: FrameBuffer, kinematics: FrameKinematics | None = None) -> None:
+        """`kinematics` fills body poses on this receiver's thread: give it one no other thread uses."""
         self.config = config
         self.buffer = buffer
         self.require_auth = config.resolved_require_auth()
@@ -106,6 +110,8 @@ class Receiver:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._kernel_stamps = False
+        self._bound = config.listen
+        self.priority = "normal priority"
 
     # -- socket ----------------------------------------------------------------------------------------
 
@@ -127,12 +133,14 @@ class Receiver:
             raise OSError(f"cannot listen on {format_endpoint((host, port))}: {exc.strerror}") from None
         sock.settimeout(0.1)
         self._sock = sock
-        return self.address
+        self._bound = self.address
+        return self._bound
 
     @property
     def address(self) -> tuple[str, int]:
+        """The address bound (the configured one before `open`, the last bound one after `stop`)."""
         if self._sock is None:
-            return self.config.listen
+            return self._bound
         name = self._sock.getsockname()
         return str(name[0]), int(name[1])
 
@@ -155,6 +163,8 @@ class Receiver:
     def _run(self) -> None:
         sock = self._sock
         assert sock is not None
+        if self.config.realtime_priority is not None:
+            self.priority = set_realtime_priority(self.config.realtime_priority)
         anc_size = socket.CMSG_SPACE(_TIMESPEC.size) if self._kernel_stamps else 0
         while not self._stop.is_set():
             try:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.teleop.address import family_of, format_endpoint
 from omniclone.teleop.clock import clock_domain_id, monotonic_ns
-from omniclone.teleop.rate import FixedRateClock, set_timer_slack
+from omniclone.teleop.rate import FixedRateClock, set_realtime_priority, set_timer_slack
 from omniclone.teleop.sources import ReferenceSource
 from omniclone.teleop.wire import PacketMeta, encode
 
@@ -72,6 +72,7 @@ class SendReport:
     overruns: int
     send_errors: int
     last_error: str
+    priority: str = "normal priority"
 
 
 def stream(
@@ -83,8 +84,13 @@ def stream(
     stop=None,
     progress=None,
     first_deadline_ns: int | None = None,
+    realtime: bool = False,
 ) -> SendReport:
-    """Send the source's frames in real time at `rate_hz` until it ends, `duration_s` passes or `stop` is set."""
+    """Send the source's frames in real time at `rate_hz` until it ends, `duration_s` passes or `stop` is set.
+
+    With `realtime`, the calling thread runs under SCHED_FIFO where permitted.
+    """
+    priority = set_realtime_priority() if realtime else "normal priority"
     set_timer_slack(1)
     clock = FixedRateClock(rate_hz, start_ns=first_deadline_ns)
     end = clock.start_ns + int(duration_s * 1e9) if duration_s is not None else None
@@ -106,4 +112,4 @@ def stream(
     finally:
         source.close()
     seconds = (monotonic_ns() - clock.start_ns) / 1e9
-    return SendReport(frames, seconds, clock.overruns, sender.errors, sender.last_error)
+    return SendReport(frames, seconds, clock.overruns, sender.errors, sender.last_error, priority)

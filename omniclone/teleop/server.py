@@ -12,7 +12,7 @@ import gc
 import json
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import TextIO
 
@@ -39,7 +39,8 @@ class ServerConfig:
     buffer_frames: int = DEFAULT_DEPTH  # f: frames of deliberate delay in the FIFO
     rate_hz: float = POLICY_HZ
     spin_s: float = DEFAULT_SPIN_S  # busy-wait this long before each deadline instead of sleeping
-    realtime: bool = False  # SCHED_FIFO for the loop thread, where permitted
+    realtime: bool = False  # SCHED_FIFO for the loop thread (and, one level below, the receiving thread), where permitted
+    realtime_priority: int = 50
     switch_interval_s: float | None = 0.0005  # CPython GIL hand-over interval while serving (default 5 ms)
     log_path: Path | None = None  # JSONL: start, every tick, mode changes, summaries, end
     summary_every_s: float = 1.0
@@ -74,9 +75,12 @@ class TeleopServer:
         self.config = config
         self.controller = controller
         self.robot = robot
-        self.kinematics = kinematics if kinematics is not None else FrameKinematics()
+        self.kinematics = kinematics if kinematics is not None else FrameKinematics()  # the loop thread's own
         self.buffer = FrameBuffer(config.buffer_frames, 1.0 / config.rate_hz)
-        self.receiver = Receiver(config.receiver, self.buffer, self.kinematics)
+        receiver_config = config.receiver
+        if config.realtime and receiver_config.realtime_priority is None:
+            receiver_config = replace(receiver_config, realtime_priority=config.realtime_priority - 1)
+        self.receiver = Receiver(receiver_config, self.buffer)  # builds its own FrameKinematics for its thread
         self.summary_stream = summary_stream
         self.stats = LatencyStats()
         self.history: list[TickRecord] = []
@@ -106,7 +110,7 @@ class TeleopServer:
             self.open()
         self.receiver.start()
         if cfg.realtime:
-            self.priority = set_realtime_priority()
+            self.priority = set_realtime_priority(cfg.realtime_priority)
         set_timer_slack(1)
         old_interval = sys.getswitchinterval()
         if cfg.switch_interval_s:
@@ -197,6 +201,7 @@ class TeleopServer:
             "buffer_delay_ms": self.buffer.delay_ns / 1e6,
             "rate_hz": self.config.rate_hz,
             "priority": self.priority,
+            "receiver_priority": self.receiver.priority,
             "ticks": clock.index if clock else 0,
             "overruns": clock.overruns if clock else 0,
             "missed_deadlines": clock.missed if clock else 0,
@@ -209,7 +214,7 @@ class TeleopServer:
             "last_rejection": self.receiver.last_error,
             "buffer": asdict(self.buffer.counters),
             "latency_exact_clock": self.stats.exact_clock,
-            "latency": self.stats.summary(nominal_period_ns=self.buffer.period_ns),
+            "latency": {k: (None if isinstance(v, float) and v != v else v) for k, v in self.stats.summary(nominal_period_ns=self.buffer.period_ns).items()},
         }
 
     def summary_line(self, last: int | None) -> str:
