@@ -69,9 +69,10 @@ class BufferCounters:
 class FrameBuffer:
     """FIFO of `depth` frames at the control rate with zero-order hold (thread-safe: network thread pushes, loop ticks)."""
 
-    def __init__(self, depth: int = DEFAULT_DEPTH, period_s: float = POLICY_DT, capacity: int = 64) -> None:
+    def __init__(self, depth: int = DEFAULT_DEPTH, period_s: float = POLICY_DT, capacity: int | None = None) -> None:
         if depth < 1:
             raise ValueError(f"buffer depth must be at least 1 frame, got {depth}")
+        capacity = max(64, 4 * depth) if capacity is None else capacity
         if capacity < depth:
             raise ValueError(f"buffer capacity {capacity} is below its depth {depth}")
         self.depth = depth

@@ -82,7 +82,7 @@ def blend(a: ReferenceFrame, b: ReferenceFrame, alpha: float, kinematics: FrameK
         root_lin_vel=lerp(a.root_lin_vel, b.root_lin_vel),
         root_ang_vel=lerp(a.root_ang_vel, b.root_ang_vel),
         head_pos=lerp(a.head_pos, b.head_pos),
-        hand_pos=lerp(a.hand_pos, b.hand_pos) if a.hand_pos is None or b.hand_pos is None or a.hand_pos.shape == b.hand_pos.shape else b.hand_pos,
+        hand_pos=lerp(a.hand_pos, b.hand_pos) if np.shape(a.hand_pos) == np.shape(b.hand_pos) else b.hand_pos,
     )
     if kinematics is not None and (a.body_pos is not None or b.body_pos is not None):
         kinematics.fill_bodies(out)

@@ -128,3 +128,22 @@ def test_supervisor_ramps_in_goes_to_safe_hold_and_resumes():
     assert np.abs(out.joint_pos - DEFAULT_JOINT_POS).max() < 0.05  # resuming ramps too
     with pytest.raises(ValueError, match="safe hold"):
         SupervisorConfig(safe_hold="drop")
+
+
+def test_receiver_fills_what_the_sender_left_out():
+    """Frames sent without velocities or body poses get them: differences of consecutive frames, and FK equal to the clip's."""
+    from omniclone.teleop.receiver import Receiver, ReceiverConfig
+    from omniclone.teleop.wire import PacketMeta, encode
+
+    clip = swaying_clip(seconds=0.5)
+    buf = FrameBuffer(depth=1)
+    rx = Receiver(ReceiverConfig(listen=("127.0.0.1", 0)), buf)  # never opened: datagrams are handed in directly
+    for i in (4, 5):
+        meta = PacketMeta(9, clock_domain_id(), 100 + i, i * 20 * MS, i * 20 * MS, i * 20 * MS)
+        assert rx.handle(encode(clip.frame(i), meta, velocities=False, bodies=False), ("127.0.0.1", 1), i * 20 * MS + MS) == seq.ACCEPT
+    f = buf.tick(10**12).current.frame
+    np.testing.assert_allclose(f.body_pos, clip.body_pos[5], atol=1e-5)
+    np.testing.assert_allclose(np.abs(np.sum(f.body_quat * clip.body_quat[5], axis=1)), 1.0, atol=1e-6)
+    np.testing.assert_allclose(f.joint_vel, (clip.joint_pos[5] - clip.joint_pos[4]) * 50, atol=1e-3)
+    np.testing.assert_allclose(f.root_lin_vel, (clip.root_pos[5] - clip.root_pos[4]) * 50, atol=1e-3)
+    assert abs(f.root_ang_vel[2] - 0.3) < 1e-3  # swaying_clip turns at 0.3 rad/s
