@@ -1,17 +1,23 @@
 """The `omniclone` command: one sub-command per user job.
 
-Each job lives in `omniclone/commands/<job>.py` with `register(subparsers)`; parsers import only
-argparse, so `omniclone --help` is instant and heavy libraries load when a job runs.
+Each job lives in `omniclone/commands/<job>.py` with `register(subparsers)` and is found there by
+name (alphabetical in --help); parsers import only argparse, so `omniclone --help` is instant and
+heavy libraries load when a job runs.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import pkgutil
 import sys
 
-# (module under omniclone.commands, in the order --help lists them)
-COMMAND_MODULES: tuple[str, ...] = ("demo", "motion", "retarget")
+import omniclone.commands
+
+
+def command_modules() -> list[str]:
+    """The job modules under omniclone/commands (every module not starting with an underscore)."""
+    return sorted(m.name for m in pkgutil.iter_modules(omniclone.commands.__path__) if not m.name.startswith("_"))
 
 
 class CommandError(Exception):
@@ -28,7 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"omniclone {_version()}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
-    for name in COMMAND_MODULES:
+    for name in command_modules():
         importlib.import_module(f"omniclone.commands.{name}").register(subparsers)
     return parser
 
