@@ -206,7 +206,7 @@ def solve_box_qp(H: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray, m
             x_target[free] = np.linalg.solve(H[np.ix_(free, free)], rhs)
         step = x_target - x
         # largest alpha in [0, 1] keeping free variables within bounds
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             ratio = np.where(
                 free & (x + step > hi) & (step > 1e-15),
                 (hi - x) / step,
