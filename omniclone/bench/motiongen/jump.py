@@ -42,7 +42,7 @@ class JumpParams:
     yaw: float = 0.0
 
 
-def _turned(_, centre_land: np.ndarray, prints_takeoff: np.ndarray, centre_takeoff: np.ndarray, turn: float) -> np.ndarray:
+def _turned(centre_land: np.ndarray, prints_takeoff: np.ndarray, centre_takeoff: np.ndarray, turn: float) -> np.ndarray:
     """Take-off prints carried to the landing: offsets from the pelvis rotated by the turn."""
     c, s = np.cos(turn), np.sin(turn)
     rel = prints_takeoff - centre_takeoff
@@ -83,7 +83,7 @@ def jump_targets(p: JumpParams, duration: float, fps: float, name: str = "") -> 
     take_pos, take_quat = planted_feet(1, np.zeros(2), p.yaw, p.width)
     x_landing = x_takeoff + v_x * flight
     land_pos, land_quat = planted_feet(1, x_landing * fwd0, p.yaw + p.turn, p.width)
-    land_pos[0, :, :2] = _turned(land_pos[0, :, :2], x_landing * fwd0, take_pos[0, :, :2], x_takeoff * fwd0, p.turn)
+    land_pos[0, :, :2] = _turned(x_landing * fwd0, take_pos[0, :, :2], x_takeoff * fwd0, p.turn)
     foot_pos = np.zeros((T, 2, 3))
     foot_quat = np.zeros((T, 2, 4))
     for i, ti in enumerate(t):

@@ -85,46 +85,61 @@ def _u(rng, lo, hi) -> float:
     return float(rng.uniform(lo, hi))
 
 
+# Gait parameters drawn per clip, in draw order: (low, high) uniform, plus `slope` x speed where given;
+# ("sometimes", p, low, high) draws with probability p, else 0.
+WALK_DRAWS: dict[str, tuple] = {
+    "cadence": (2.15, 2.4, 0.75),  # steps/s; the G1's short legs need a brisk cadence for long strides
+    "duty": (0.53, 0.58),
+    "step_width": (0.22, 0.27),
+    "pelvis_height": (0.72, 0.75),
+    "bounce": (0.008, 0.018),
+    "sway": (0.01, 0.03),
+    "clearance": (0.05, 0.08),
+    "turn_rate": ("sometimes", 0.6, -0.35, 0.35),
+    "lean": (0.02, 0.1, 0.03),
+    "pelvis_yaw": (0.02, 0.08),
+    "arm_swing": (0.15, 0.45),
+    "elbow": (0.3, 0.8),
+    "heel_off": (0.3, 0.5),
+    "phase": (0.0, 1.0),
+}
+RUN_DRAWS: dict[str, tuple] = {
+    "cadence": (2.95, 3.15, 0.35),
+    "duty": (0.26, 0.32),  # each foot down for < half a stride: flight phases
+    "step_width": (0.2, 0.25),
+    "pelvis_height": (0.72, 0.75),
+    "sway": (0.005, 0.015),
+    "clearance": (0.12, 0.16, 0.03),
+    "turn_rate": ("sometimes", 0.5, -0.3, 0.3),
+    "lean": (0.08, 0.16, 0.03),
+    "pelvis_pitch": (0.04, 0.1),
+    "pelvis_yaw": (0.03, 0.09),
+    "arm_swing": (0.4, 0.8),
+    "elbow": (1.0, 1.5),
+    "heel_off": (0.4, 0.6),
+    "phase": (0.0, 1.0),
+}
+
+
+def _draw_gait(rng, speed: float, draws: dict[str, tuple], **fixed) -> GaitParams:
+    values = {}
+    for key, spec in draws.items():
+        if spec[0] == "sometimes":
+            _, p, lo, hi = spec
+            values[key] = _u(rng, lo, hi) if rng.random() < p else 0.0
+        else:
+            lo, hi, *slope = spec
+            values[key] = _u(rng, lo, hi) + (slope[0] * speed if slope else 0.0)
+    return GaitParams(speed=speed, **values, **fixed)
+
+
 def _walk(speed: float, rng, name: str) -> Recipe:
-    p = GaitParams(
-        speed=speed,
-        cadence=2.25 + 0.75 * speed + _u(rng, -0.1, 0.15),
-        duty=_u(rng, 0.53, 0.58),
-        step_width=_u(rng, 0.22, 0.27),
-        pelvis_height=_u(rng, 0.72, 0.75),
-        bounce=_u(rng, 0.008, 0.018),
-        sway=_u(rng, 0.01, 0.03),
-        clearance=_u(rng, 0.05, 0.08),
-        turn_rate=_u(rng, -0.35, 0.35) if rng.random() < 0.6 else 0.0,
-        lean=_u(rng, 0.02, 0.1) + 0.03 * speed,
-        pelvis_yaw=_u(rng, 0.02, 0.08),
-        arm_swing=_u(rng, 0.15, 0.45),
-        elbow=_u(rng, 0.3, 0.8),
-        heel_off=_u(rng, 0.3, 0.5),
-        phase=_u(rng, 0.0, 1.0),
-    )
+    p = _draw_gait(rng, speed, WALK_DRAWS)
     return Recipe(gait_targets(p, DURATION, CLIP_FPS, name), _asdict(p))
 
 
 def _run(speed: float, rng, name: str) -> Recipe:
-    p = GaitParams(
-        speed=speed,
-        cadence=3.0 + 0.35 * speed + _u(rng, -0.05, 0.15),
-        duty=_u(rng, 0.26, 0.32),
-        step_width=_u(rng, 0.2, 0.25),
-        pelvis_height=_u(rng, 0.72, 0.75),
-        sway=_u(rng, 0.005, 0.015),
-        clearance=_u(rng, 0.12, 0.16) + 0.03 * speed,
-        turn_rate=_u(rng, -0.3, 0.3) if rng.random() < 0.5 else 0.0,
-        lean=_u(rng, 0.08, 0.16) + 0.03 * speed,
-        pelvis_pitch=_u(rng, 0.04, 0.1),
-        pelvis_yaw=_u(rng, 0.03, 0.09),
-        arm_swing=_u(rng, 0.4, 0.8),
-        elbow=_u(rng, 1.0, 1.5),
-        heel_off=_u(rng, 0.4, 0.6),
-        lift_lead=0.0,
-        phase=_u(rng, 0.0, 1.0),
-    )
+    p = _draw_gait(rng, speed, RUN_DRAWS, lift_lead=0.0)
     return Recipe(gait_targets(p, DURATION, CLIP_FPS, name), _asdict(p))
 
 
