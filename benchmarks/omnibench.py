@@ -9,6 +9,7 @@ import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+import resource  # noqa: E402
 import shutil  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
@@ -28,6 +29,12 @@ WORKERS = 2
 PAPER_TWIST2_MPJPE_MM = (151, 211)
 
 
+def cpu_seconds() -> float:
+    """CPU time of this process and its finished children (the worker processes)."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def load_average() -> str:
     try:
         return ", ".join(f"{x:.1f}" for x in os.getloadavg())
@@ -39,9 +46,10 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="omnibench_"))
     try:
         suite = work / "suite"
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), cpu_seconds()
         manifest = build_suite(suite, seed=0, workers=WORKERS)
         build_s = time.perf_counter() - start
+        cpu_used = {"build": cpu_seconds() - cpu}
         print(f"suite build: {len(manifest.clips)} clips in {build_s:.1f} s")
         specs = ["oracle", "hold"]
         data = shared_data()
@@ -51,19 +59,24 @@ def main() -> None:
         timings, results = {}, {}
         for spec in specs:
             policy = parse_policy(spec)
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), cpu_seconds()
             out = run_benchmark(suite, [policy], work / "results" / policy.name, workers=WORKERS)
             timings[policy.name] = time.perf_counter() - start
+            cpu_used[policy.name] = cpu_seconds() - cpu
             results.update(out)
             print(f"{policy.name}: {len(out[policy.name])} episodes in {timings[policy.name]:.1f} s", flush=True)
         table = score_table(results)
         rows = [
-            "| step | wall time | goal | verdict |",
-            "|---|---:|---:|---|",
-            f"| `omniclone bench build --seed 0` (360 clips, {WORKERS} processes) | {build_s:.1f} s | < {BUILD_GOAL_S:.0f} s | {verdict(build_s, BUILD_GOAL_S, higher_is_better=False)} |",
+            f"| step | wall time | CPU time, all processes | CPU / {WORKERS} (wall time on {WORKERS} free cores) | goal (wall) | verdict |",
+            "|---|---:|---:|---:|---:|---|",
+            f"| `omniclone bench build --seed 0` (360 clips, {WORKERS} processes) | {build_s:.1f} s | {cpu_used['build']:.1f} s | {cpu_used['build'] / WORKERS:.1f} s "
+            f"| < {BUILD_GOAL_S:.0f} s | {verdict(build_s, BUILD_GOAL_S, higher_is_better=False)} |",
         ]
         for name, seconds in timings.items():
-            rows.append(f"| full 360-clip run, `{name}` ({WORKERS} processes) | {seconds:.1f} s | < {RUN_GOAL_S:.0f} s | {verdict(seconds, RUN_GOAL_S, higher_is_better=False)} |")
+            rows.append(
+                f"| full 360-clip run, `{name}` ({WORKERS} processes) | {seconds:.1f} s | {cpu_used[name]:.1f} s | {cpu_used[name] / WORKERS:.1f} s "
+                f"| < {RUN_GOAL_S:.0f} s | {verdict(seconds, RUN_GOAL_S, higher_is_better=False)} |"
+            )
         overall = ["| policy | SR % | falls | global MPJPE (mm) | root-relative MPJPE (mm) |", "|---|---:|---:|---:|---:|"]
         for name, row in table.items():
             s = row[OVERALL]
@@ -73,8 +86,8 @@ def main() -> None:
             [
                 "\n".join(rows),
                 "",
-                f"Machine load average during the run (1, 5, 15 min): {load_average()} — the machine is shared; "
-                "on a loaded machine the wall times stretch accordingly.",
+                f"Machine load average at the end (1, 5, 15 min): {load_average()}. The machine is shared with other jobs: "
+                "wall times stretch with the load; CPU time divided by the worker count is what two free cores would take.",
                 "",
                 "Suite statistics beside the paper's (within 10 % required):",
                 "",

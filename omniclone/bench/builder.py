@@ -13,10 +13,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-import numpy as np
 
-from omniclone.bench.strata import CLIP_FPS, CLIPS_PER_STRATUM, STRATA, Stratum, clip_statistic, clip_statistics
+from omniclone.bench.strata import CLIPS_PER_STRATUM, STRATA, Stratum, clip_statistic, clip_statistics
 from omniclone.bench.suite import ClipEntry, SuiteManifest, clip_path, save_manifest, write_clip
+from omniclone.bench.workers import worker_context
 from omniclone.motion.clip import MotionClip
 
 MAX_ATTEMPTS = 12
@@ -123,7 +123,7 @@ def build_suite(
             if progress:
                 progress(k + 1, len(jobs))
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=worker_context()) as pool:
             for k, result in enumerate(pool.map(_job, jobs, chunksize=2)):
                 results.append(result)
                 if progress:
@@ -210,7 +210,3 @@ def statistics_table(manifest: SuiteManifest) -> str:
             f"| {stratum.title} | {stratum.statistic.label} | {st['clips']} | {st['mean']:.3f} | {st['paper']:.2f} | {100 * st['relative_error']:+.1f} %{mark} |"
         )
     return "\n".join(lines)
-
-
-def as_float(x) -> float:
-    return float(np.asarray(x))

@@ -9,7 +9,7 @@ import math
 from pathlib import Path
 
 from omniclone.bench.metrics import EpisodeResult, StratumScore, aggregate
-from omniclone.bench.strata import CATEGORY_LEVELS, STRATA, Category
+from omniclone.bench.strata import STRATA, Category
 
 OVERALL = "overall"
 # The paper's table groups its six categories in two blocks of three.

@@ -17,6 +17,7 @@ from omniclone.bench.errors import SuiteError
 from omniclone.bench.metrics import EpisodeResult
 from omniclone.bench.policies import PolicySpec
 from omniclone.bench.suite import ClipEntry, load_manifest
+from omniclone.bench.workers import worker_context
 
 EPISODES_DIR = "episodes"
 
@@ -108,7 +109,7 @@ def run_benchmark(
                 progress(finished, total, r)
     else:
         # policies first: each worker builds a policy once and reuses it for its share of clips
-        with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker) as pool:
+        with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, mp_context=worker_context()) as pool:
             futures = [pool.submit(_run_task, t, str(out)) for t in todo]
             for fut in as_completed(futures):
                 r = fut.result()

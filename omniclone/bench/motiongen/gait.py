@@ -91,7 +91,7 @@ LEG_REACH_FRACTION = 0.95  # of the straight leg (hip pitch joint to sole site):
 def _leg_geometry() -> tuple[np.ndarray, float]:
     """Hip pitch joints in the pelvis frame (2, 3) and the straight-leg length to the sole site (m)."""
     from omniclone.embodiment.kinematics import g1_kinematics
-    from omniclone.embodiment.bodies import FOOT_SITES, body_indices
+    from omniclone.embodiment.bodies import body_indices
 
     kin = g1_kinematics()
     zeros = np.zeros(29)
@@ -143,26 +143,25 @@ def gait_targets(p: GaitParams, duration: float, fps: float, name: str = "") -> 
         left = np.stack([-np.sin(myaw), np.cos(myaw)], axis=1)
         fwd = np.stack([np.cos(myaw), np.sin(myaw)], axis=1)
         prints = mxy + sign * 0.5 * p.step_width * left + p.foot_offset * fwd
-        for i, ti in enumerate(t):
-            k = int(np.searchsorted(lands, ti, side="right") - 1)
-            since = ti - lands[k]
-            if since < stance:
-                roll_in = (since - (stance - heel_time)) / heel_time if heel_time > 0 else -1.0
-                pitch = p.heel_off * min_jerk(np.array(roll_in)) if roll_in > 0 else 0.0
-                pos, quat = rolled_sole(prints[k], myaw[k], pitch, toe, sole_lift)
-            else:
-                s = (since - stance) / (stride - stance)
-                b = min_jerk(np.array((s - p.lift_lead) / (1.0 - 2.0 * p.lift_lead)))
-                start, _ = rolled_sole(prints[k], myaw[k], p.heel_off, toe, sole_lift)
-                end = np.array([*prints[k + 1], sole_lift])
-                pos = (1 - b) * start + b * end
-                pos[2] += p.clearance * np.sin(np.pi * s**p.swing_peak_skew) ** 2
-                yw = (1 - b) * myaw[k] + b * myaw[k + 1]
-                pitch = p.heel_off * (1.0 - min_jerk(np.array(2.0 * s)))
-                quat = heading_quat(np.array(yw), np.array(pitch))
-                foot_ori_weight[i, side] = SWING_ORIENTATION_WEIGHT
-            foot_pos[i, side] = pos
-            foot_quat[i, side] = quat
+        k = np.searchsorted(lands, t, side="right") - 1
+        since = t - lands[k]
+        in_stance = since < stance
+        # stance: flat on the print, the heel rolling up about the toe in the last part
+        roll_in = (since - (stance - heel_time)) / heel_time if heel_time > 0 else np.full_like(t, -1.0)
+        stance_pitch = np.where(roll_in > 0, p.heel_off * min_jerk(roll_in), 0.0)
+        stance_pos, stance_quat = rolled_sole(prints[k], myaw[k], stance_pitch, toe, sole_lift)
+        # swing: lift, travel to the next print (minimum jerk), set down; the toe-off pitch unwinds by mid-swing
+        s = np.clip((since - stance) / (stride - stance), 0.0, 1.0)
+        b = min_jerk((s - p.lift_lead) / (1.0 - 2.0 * p.lift_lead))[:, None]
+        start, _ = rolled_sole(prints[k], myaw[k], np.full_like(t, p.heel_off), toe, sole_lift)
+        end = np.column_stack([prints[k + 1], np.full_like(t, sole_lift)])
+        swing_pos = (1 - b) * start + b * end
+        swing_pos[:, 2] += p.clearance * np.sin(np.pi * s**p.swing_peak_skew) ** 2
+        swing_yaw = (1 - b[:, 0]) * myaw[k] + b[:, 0] * myaw[k + 1]
+        swing_quat = heading_quat(swing_yaw, p.heel_off * (1.0 - min_jerk(2.0 * s)))
+        foot_pos[:, side] = np.where(in_stance[:, None], stance_pos, swing_pos)
+        foot_quat[:, side] = np.where(in_stance[:, None], stance_quat, swing_quat)
+        foot_ori_weight[:, side] = np.where(in_stance, 1.0, SWING_ORIENTATION_WEIGHT)
     phase = 2 * np.pi * (t / stride + p.phase)  # 0 = left touchdown
     lateral = p.sway * np.cos(phase - np.pi * p.duty)  # towards the left foot during its stance
     left_dir = np.stack([-np.sin(yaw), np.cos(yaw)], axis=1)

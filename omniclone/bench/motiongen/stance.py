@@ -34,10 +34,17 @@ def toe_pivot() -> np.ndarray:
     return pts[np.argmax(pts[:, 0])]  # a sphere centre: rolling about it keeps its floor contact in place
 
 
-def rolled_sole(print_xy: np.ndarray, yaw: float, pitch: float, toe: np.ndarray, sole_lift: float):
-    """Sole-site pose of a foot on its print, heel raised by `pitch` about the toe (toe stays put)."""
-    q = heading_quat(np.array(yaw), np.array(pitch))
-    q_flat = heading_quat(np.array(yaw))
-    site_flat = np.array([*print_xy, sole_lift])
-    toe_world = site_flat + rot.quat_apply(q_flat, toe)
-    return toe_world - rot.quat_apply(q, toe), q
+def rolled_sole(print_xy: np.ndarray, yaw, pitch, toe: np.ndarray, sole_lift: float):
+    """Sole-site poses of feet on their prints (..., 2), heel raised by `pitch` about the toe (toe stays put).
+
+    Arrays broadcast: prints (..., 2), yaw and pitch (...,); returns positions (..., 3), quaternions (..., 4).
+    """
+    yaw = np.asarray(yaw, dtype=np.float64)
+    pitch = np.broadcast_to(np.asarray(pitch, dtype=np.float64), yaw.shape)
+    q = heading_quat(yaw, pitch)
+    q_flat = heading_quat(yaw)
+    print_xy = np.asarray(print_xy, dtype=np.float64)
+    site_flat = np.concatenate([print_xy, np.full(print_xy.shape[:-1] + (1,), sole_lift)], axis=-1)
+    toes = np.broadcast_to(toe, yaw.shape + (3,))
+    toe_world = site_flat + rot.quat_apply(q_flat, toes)
+    return toe_world - rot.quat_apply(q, toes), q

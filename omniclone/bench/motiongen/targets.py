@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from omniclone import rotations as rot
-from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, JOINT_INDEX
+from omniclone.embodiment.g1 import DEFAULT_JOINT_POS
 
 
 @dataclass
@@ -59,11 +59,3 @@ def heading_quat(yaw: np.ndarray, pitch: np.ndarray | float = 0.0, roll: np.ndar
     pitch = np.broadcast_to(np.asarray(pitch, dtype=np.float64), yaw.shape)
     roll = np.broadcast_to(np.asarray(roll, dtype=np.float64), yaw.shape)
     return rot.quat_from_euler_xyz(roll, pitch, yaw)
-
-
-def arm_posture(T: int, shoulder_pitch: np.ndarray | float, elbow: np.ndarray | float, side: str, base: np.ndarray | None = None) -> np.ndarray:
-    """Posture rows with one arm's shoulder pitch and elbow set (radians), the rest from `base` (default pose)."""
-    out = np.tile(DEFAULT_JOINT_POS if base is None else base, (T, 1)) if base is None or np.ndim(base) == 1 else base.copy()
-    out[:, JOINT_INDEX[f"{side}_shoulder_pitch_joint"]] = shoulder_pitch
-    out[:, JOINT_INDEX[f"{side}_elbow_joint"]] = elbow
-    return out
