@@ -1,0 +1,76 @@
+"""Robot back-ends of `omniclone_g1`: what its 50 Hz control loop needs from a G1, simulated or real.
+
+A back-end is a class with this interface (`RobotBackend`); the control loop calls it from its own
+thread, one tick every 20 ms, in this order: `read_state`, `read_hands`, then `write_targets`.
+
+- `connect()`: bring the robot up (open the transport, start the head camera). After it returns,
+  `read_state()` is valid. Hardware back-ends do their start-up sequence (e.g. moving smoothly to the
+  default pose) here or report that they are not ready by raising `BackendError`.
+- `disconnect()`: stop the camera and release everything; hardware goes to a safe state (damping).
+  Called once, after the control loop has stopped.
+- `read_state() -> RobotState`: the robot now. `state.time` is on the **robot clock** (seconds,
+  monotonic: simulation time for `sim`, time since connect for hardware); `head_pos` is set.
+- `read_hands() -> np.ndarray`: the 12 hand joint states (closure fractions, `embodiment.hands` order).
+- `write_targets(targets: Targets)`: PD position targets for the coming control period (29 joints,
+  2 head joints, 12 hand joints), already inside the joint and torque limits. The simulated back-end
+  advances its physics by one period here; a hardware back-end sends them and returns at once.
+- `camera: FrameTimeline | None`: where the back-end pushes head-camera frames, each stamped with
+  its capture time on the robot clock (`interpolation.CameraFrame`); None without a camera.
+- `camera_shape: tuple[int, int, int]`: (height, width, 3) of those frames.
+- `stats() -> dict`: counters worth reporting (frames captured/dropped, transport errors, ...).
+- optional `max_clock_slew: float` (default 0.01): how much longer than 20 ms a tick may be made
+  while the caller catches up (see `control_loop`); the simulator allows 0.5.
+
+Back-ends are found by name in `BACKENDS` (`register_backend(name, factory)`); the factory takes the
+robot's `OmniCloneG1Config`. `sim` (the embedded default) is `SimBackend`; the Unitree DDS back-end
+registers itself as `unitree`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from omniclone.collect.interpolation import FrameTimeline
+from omniclone.collect.safety import Targets
+from omniclone.embodiment.state import RobotState
+
+
+class BackendError(RuntimeError):
+    """A back-end could not connect or lost its robot."""
+
+
+@runtime_checkable
+class RobotBackend(Protocol):
+    camera: FrameTimeline | None
+    camera_shape: tuple[int, int, int]
+
+    def connect(self) -> None: ...
+
+    def disconnect(self) -> None: ...
+
+    def read_state(self) -> RobotState: ...
+
+    def read_hands(self) -> np.ndarray: ...
+
+    def write_targets(self, targets: Targets) -> None: ...
+
+    def stats(self) -> dict[str, Any]: ...
+
+
+BACKENDS: dict[str, Callable[[Any], RobotBackend]] = {}
+
+
+def register_backend(name: str, factory: Callable[[Any], RobotBackend]) -> None:
+    """Make `--robot.backend=NAME` build a back-end with `factory(config)`."""
+    BACKENDS[name] = factory
+
+
+def make_backend(config: Any) -> RobotBackend:
+    if config.backend not in BACKENDS:
+        raise BackendError(
+            f"omniclone_g1: unknown backend {config.backend!r}; available: {', '.join(sorted(BACKENDS))}"
+        )
+    return BACKENDS[config.backend](config)

@@ -1,0 +1,57 @@
+"""`--robot.type=omniclone_g1`: the Unitree G1 with OmniClone's tracker as its low-level controller."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from lerobot.robots.config import RobotConfig
+
+from omniclone.embodiment.timing import CAMERA_HZ
+
+ROBOT_TYPE = "omniclone_g1"
+
+
+@RobotConfig.register_subclass(ROBOT_TYPE)
+@dataclass
+class OmniCloneG1Config(RobotConfig):
+    # Where the robot is: "sim" (MuJoCo, embedded default); "unitree" once its back-end is installed.
+    backend: str = "sim"
+    # Low-level controller: "auto" (the shipped tracker when installed, else joint_replay),
+    # "tracker", "joint_replay" (reference joints as PD targets, no balance) or "hold".
+    controller: str = "auto"
+    # Tracker policy file to load instead of the shipped one (needs controller=auto|tracker).
+    checkpoint: str | None = None
+    # Head camera of the sim back-end: "render" (MuJoCo, 480x640), "synthetic" (frames encoding their
+    # capture time, for synchronisation checks) or "none".
+    camera: str = "render"
+    camera_fps: float = CAMERA_HZ
+    # Seconds without a new action before the robot moves to the safe hold (default standing pose).
+    command_timeout_s: float = 0.25
+    # Seconds over which the reference moves into the hold, and back to the commands when they resume.
+    hold_blend_s: float = 1.0
+    engage_blend_s: float = 1.0
+    # Simulated Inspire hands: first-order response time constant (the MJCF has no hands).
+    hand_time_constant_s: float = 0.1
+    # get_observation() waits at most this long for the next synchronised sample.
+    observation_timeout_s: float = 2.0
+    # Synchronised samples a slow caller may fall behind before the oldest are dropped.
+    max_observation_backlog: int = 10
+    # Free disk space required at the dataset root before recording starts (MB).
+    min_free_disk_mb: int = 1024
+    # Real-time (SCHED_FIFO) priority of the 50 Hz control thread when the OS allows it; 0 = normal.
+    control_thread_priority: int = 10
+    # Write the control-loop and camera statistics here as JSON at disconnect (optional).
+    stats_path: str | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        from omniclone.collect.controllers import CONTROLLER_CHOICES
+
+        if self.controller not in CONTROLLER_CHOICES:
+            raise ValueError(f"robot.controller must be one of {CONTROLLER_CHOICES}, got {self.controller!r}")
+        for name in ("command_timeout_s", "observation_timeout_s", "camera_fps"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"robot.{name} must be positive, got {getattr(self, name)}")
+        for name in ("hold_blend_s", "engage_blend_s", "hand_time_constant_s"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"robot.{name} must be >= 0, got {getattr(self, name)}")

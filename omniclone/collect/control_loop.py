@@ -1,0 +1,273 @@
+"""The 50 Hz control thread of `omniclone_g1`, and the queue of per-tick samples it produces.
+
+Every tick (20 ms of robot clock): read the state, take the command in force (`CommandBuffer`),
+run the `Controller`, clamp the PD targets (`TargetLimits`), write them, and queue a `TickSample`
+(state, hands and command of that instant). The caller (LeRobot's record/replay/teleoperate loop)
+takes samples in tick order with `SampleQueue.next`, so consecutive observations are exactly one
+tick apart, whatever rate the caller runs at:
+
+- a caller slightly slower than 50 Hz (LeRobot's loops overshoot each 20 ms sleep by ~0.1 ms,
+  and wait whenever the camera is late) would build an ever-growing backlog; while a caller is
+  active and complete samples pile up, the tick period is stretched in proportion to the backlog,
+  up to the back-end's `max_clock_slew` (hardware 1 %; the simulator, whose clock is simulation
+  time, 50 %: on a starved CPU it slows down rather than skip ticks) — every tick stays exactly
+  20 ms of robot time;
+- a caller that pauses for more than `restart_gap_s` (saving an episode) restarts at the newest
+  complete sample (the samples it skipped are counted apart);
+- a caller too slow to follow loses the oldest samples beyond `max_backlog` (counted).
+
+Deadline: tick k must finish before tick k+1 is due; a later finish is a deadline miss.
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import os
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from omniclone.collect.backend import RobotBackend
+from omniclone.collect.commands import CommandBuffer
+from omniclone.collect.layout import Command
+from omniclone.collect.safety import TargetLimits, Targets
+from omniclone.controller.base import Controller
+from omniclone.embodiment.state import RobotState
+from omniclone.embodiment.timing import POLICY_DT
+
+logger = logging.getLogger(__name__)
+
+DEFAULT_MAX_SLEW: float = 0.01  # hardware: at most 1 % longer ticks while a caller catches up
+MAX_CONSECUTIVE_ERRORS: int = 5
+
+
+@dataclass
+class TickSample:
+    index: int
+    time: float  # robot clock (s)
+    state: RobotState
+    hands: np.ndarray  # (12,)
+    command: Command  # the command tracked at this tick
+    mode: str  # "track" or "hold"
+
+
+class SampleQueue:
+    """Tick samples waiting for the caller, oldest first; thread-safe."""
+
+    def __init__(self, max_backlog: int = 10, restart_gap_s: float = 0.25) -> None:
+        self.max_backlog = max_backlog
+        self.restart_gap_s = restart_gap_s
+        self._items: collections.deque[TickSample] = collections.deque()
+        self._cond = threading.Condition()
+        self._last_get = -np.inf
+        self.dropped = 0  # discarded while the caller was consuming: gaps in its stream
+        self.skipped = 0  # discarded when the caller came back from a pause (before its next stream)
+        self.restarts = 0
+        self.returned = 0
+        self._closed = False
+
+    def push(self, sample: TickSample) -> None:
+        with self._cond:
+            self._items.append(sample)
+            while len(self._items) > 4 * self.max_backlog + 50:  # nobody is reading: keep memory bounded
+                self._items.popleft()
+            self._cond.notify_all()
+
+    def close(self) -> None:
+        with self._cond:
+            self._closed = True
+            self._cond.notify_all()
+
+    def consumer_active(self) -> bool:
+        return time.perf_counter() - self._last_get < self.restart_gap_s
+
+    def complete_backlog(self, complete_until: float | None) -> int:
+        """How many queued samples are complete (their image exists: time <= complete_until)."""
+        with self._cond:
+            if complete_until is None:
+                return len(self._items)
+            return sum(1 for s in self._items if s.time <= complete_until)
+
+    def next(self, timeout: float, complete_until: Callable[[], float | None]) -> TickSample | None:
+        """The next sample in tick order (None on timeout). `complete_until()` is the newest time with an image."""
+        with self._cond:
+            if not self._cond.wait_for(lambda: self._items or self._closed, timeout) or self._closed:
+                return None
+            now = time.perf_counter()
+            done = complete_until()
+            complete = [s for s in self._items if done is None or s.time <= done]
+            if now - self._last_get > self.restart_gap_s and self.returned:
+                if complete:  # the caller paused: start again at the newest complete sample
+                    while self._items[0] is not complete[-1]:
+                        self._items.popleft()
+                        self.skipped += 1
+                self.restarts += 1
+            elif len(complete) > self.max_backlog:
+                for _ in range(len(complete) - self.max_backlog):
+                    self._items.popleft()
+                    self.dropped += 1
+            sample = self._items.popleft()
+            self._last_get = now
+            self.returned += 1
+        return sample
+
+
+@dataclass
+class LoopStats:
+    ticks: int = 0
+    deadline_misses: int = 0
+    errors: int = 0
+    limited_ticks: int = 0  # ticks where a limit changed a target
+    max_tick_ms: float = 0.0
+    tick_ms: list[float] = field(default_factory=list)
+    wake_late_ms: list[float] = field(default_factory=list)
+    last_error: str | None = None
+
+    def summary(self) -> dict:
+        t = np.asarray(self.tick_ms) if self.tick_ms else np.zeros(1)
+        w = np.asarray(self.wake_late_ms) if self.wake_late_ms else np.zeros(1)
+        return {
+            "ticks": self.ticks,
+            "deadline_misses": self.deadline_misses,
+            "errors": self.errors,
+            "limited_ticks": self.limited_ticks,
+            "tick_ms_p50": float(np.percentile(t, 50)),
+            "tick_ms_p99": float(np.percentile(t, 99)),
+            "tick_ms_max": float(t.max()),
+            "wake_late_ms_p99": float(np.percentile(w, 99)),
+            "last_error": self.last_error,
+        }
+
+
+class ControlLoop:
+    """Runs `controller` on `backend` at 50 Hz in a background thread (see the module docstring)."""
+
+    def __init__(
+        self,
+        backend: RobotBackend,
+        controller: Controller,
+        commands: CommandBuffer,
+        limits: TargetLimits,
+        samples: SampleQueue,
+        *,
+        period: float = POLICY_DT,
+        realtime: bool = True,
+        priority: int = 0,
+        history: int = 200_000,
+    ) -> None:
+        self.backend = backend
+        self.controller = controller
+        self.commands = commands
+        self.limits = limits
+        self.samples = samples
+        self.period = period
+        self.realtime = realtime
+        self.stats = LoopStats()
+        self._history = history
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.fault: BaseException | None = None
+        self.started_wall: float | None = None
+        self.slewed_ticks = 0
+        self.max_slew = float(getattr(backend, "max_clock_slew", DEFAULT_MAX_SLEW))
+        self.priority = priority
+        self.priority_set = False
+        self.last_tick_time: float | None = None  # robot clock of the latest tick
+
+    def start(self) -> None:
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="omniclone-control", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+            self._thread = None
+        self.samples.close()
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def _camera_time(self) -> float | None:
+        cam = self.backend.camera
+        return None if cam is None else (cam.latest_time if cam.latest_time is not None else -np.inf)
+
+    def _raise_priority(self) -> None:
+        """SCHED_FIFO for this thread when allowed (root or CAP_SYS_NICE): ticks then preempt other processes."""
+        if self.priority <= 0 or not hasattr(os, "sched_setscheduler"):
+            return
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))  # 0: the calling thread
+            self.priority_set = True
+        except (PermissionError, OSError) as exc:
+            logger.info("omniclone_g1: control thread keeps normal priority (%s)", exc)
+
+    def _run(self) -> None:
+        self._raise_priority()
+        period = self.period
+        due = time.perf_counter()
+        self.started_wall = due
+        consecutive_errors = 0
+        k = 0
+        while not self._stop.is_set():
+            if self.realtime:
+                delay = due - time.perf_counter()
+                if delay > 0:
+                    time.sleep(delay)
+            start = time.perf_counter()
+            try:
+                self._tick(k)
+                consecutive_errors = 0
+            except Exception as exc:  # a control loop never dies on one bad tick
+                self.stats.errors += 1
+                self.stats.last_error = repr(exc)
+                consecutive_errors += 1
+                if consecutive_errors == 1:
+                    logger.exception("omniclone_g1: control tick %d failed", k)
+                if consecutive_errors >= MAX_CONSECUTIVE_ERRORS:
+                    self.fault = exc
+                    self.samples.close()
+                    return
+            end = time.perf_counter()
+            st = self.stats
+            st.ticks += 1
+            tick_ms = 1e3 * (end - start)
+            st.max_tick_ms = max(st.max_tick_ms, tick_ms)
+            if len(st.tick_ms) < self._history:
+                st.tick_ms.append(tick_ms)
+                st.wake_late_ms.append(1e3 * max(0.0, start - due))
+            if self.realtime and end > due + period:
+                st.deadline_misses += 1
+            slew = 0.0
+            if self.samples.consumer_active():
+                extra = self.samples.complete_backlog(self._camera_time()) - 2  # one camera frame completes up to 2 ticks at once
+                slew = self.max_slew * min(1.0, max(0, extra) / 4)
+                self.slewed_ticks += slew > 0
+            due += period * (1.0 + slew)
+            if self.realtime and time.perf_counter() > due + period:
+                due = time.perf_counter()  # fell more than a period behind: re-anchor, never burst
+            k += 1
+
+    def _tick(self, k: int) -> None:
+        backend = self.backend
+        state = backend.read_state()
+        self.last_tick_time = state.time
+        hands = backend.read_hands()
+        command, reference = self.commands.reference_at(state.time, self.period, state)
+        window = [reference] * (self.controller.horizon + 1)
+        if k == 0:
+            self.controller.reset(state, window)
+        action = self.controller.act(state, window)
+        head = action.head_targets if action.head_targets is not None else command.head_pos
+        hand = action.hand_targets if action.hand_targets is not None else command.hand_pos
+        targets, report = self.limits.apply(Targets(action.joint_targets, np.asarray(head, float), np.asarray(hand, float)), state.joint_pos)
+        backend.write_targets(targets)
+        if report.any:
+            self.stats.limited_ticks += 1
+        self.samples.push(TickSample(k, state.time, state, hands, command, self.commands.mode))

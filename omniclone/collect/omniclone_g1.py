@@ -1,0 +1,195 @@
+"""`OmniCloneG1`: LeRobot's `Robot` interface on the G1 whose low-level controller is OmniClone's tracker.
+
+An action is a whole-body command (the tracker's reference, `layout.ACTION_NAMES`); a background
+thread runs the controller at 50 Hz and writes PD targets whatever rate the caller uses
+(`control_loop`). `get_observation()` returns the synchronised samples of consecutive 50 Hz ticks:
+the state of that tick and the head image interpolated at its instant (`interpolation`).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from lerobot.robots.robot import Robot
+
+from omniclone.collect import durable, sim_backend  # noqa: F401  (sim_backend registers back-end "sim")
+from omniclone.collect.backend import make_backend
+from omniclone.collect.commands import CommandBuffer, HoldPolicy
+from omniclone.collect.config_omniclone_g1 import ROBOT_TYPE, OmniCloneG1Config
+from omniclone.collect.control_loop import ControlLoop, SampleQueue, TickSample
+from omniclone.collect.controllers import make_controller
+from omniclone.collect.layout import ACTION_NAMES, CAMERA_KEY, STATE_NAMES, parse_action, state_vector
+from omniclone.collect.safety import TargetLimits
+from omniclone.embodiment import head as H
+
+logger = logging.getLogger(__name__)
+
+
+class RobotNotConnectedError(RuntimeError):
+    pass
+
+
+class HeadCamera:
+    """The robot's head camera as LeRobot scripts see it in `robot.cameras` (frames come from the back-end)."""
+
+    def __init__(self, fps: float, height: int, width: int) -> None:
+        self.fps = fps
+        self.height = height
+        self.width = width
+
+
+class OmniCloneG1(Robot):
+    config_class = OmniCloneG1Config
+    name = ROBOT_TYPE
+
+    def __init__(self, config: OmniCloneG1Config) -> None:
+        super().__init__(config)
+        self.config = config
+        durable.install(min_free_mb=config.min_free_disk_mb)
+        self.cameras = {} if config.camera == "none" else {CAMERA_KEY: HeadCamera(config.camera_fps, H.HEAD_CAMERA_HEIGHT, H.HEAD_CAMERA_WIDTH)}
+        self.backend = None
+        self.loop: ControlLoop | None = None
+        self.commands: CommandBuffer | None = None
+        self.samples: SampleQueue | None = None
+        self.controller_name: str | None = None
+        self._t0 = 0.0
+
+    # -- features -------------------------------------------------------------------------------------
+
+    @cached_property
+    def observation_features(self) -> dict[str, type | tuple]:
+        features: dict[str, type | tuple] = dict.fromkeys(STATE_NAMES, float)
+        if self.cameras:
+            features[CAMERA_KEY] = (H.HEAD_CAMERA_HEIGHT, H.HEAD_CAMERA_WIDTH, 3)
+        return features
+
+    @cached_property
+    def action_features(self) -> dict[str, type]:
+        return dict.fromkeys(ACTION_NAMES, float)
+
+    # -- lifecycle ------------------------------------------------------------------------------------
+
+    @property
+    def is_connected(self) -> bool:
+        return self.loop is not None and self.loop.running
+
+    @property
+    def is_calibrated(self) -> bool:
+        return True
+
+    def calibrate(self) -> None:
+        pass  # nothing to calibrate: joint offsets are the robot's own (sim) or its firmware's
+
+    def configure(self) -> None:
+        pass
+
+    def connect(self, calibrate: bool = True) -> None:
+        if self.is_connected:
+            raise RuntimeError(f"{self} is already connected")
+        cfg = self.config
+        self.controller_name, controller = make_controller(cfg.controller, cfg.checkpoint)
+        self.backend = make_backend(cfg)
+        self.backend.connect()
+        self.commands = CommandBuffer(HoldPolicy(cfg.command_timeout_s, cfg.hold_blend_s, cfg.engage_blend_s))
+        self.samples = SampleQueue(max_backlog=cfg.max_observation_backlog)
+        self.loop = ControlLoop(
+            self.backend, controller, self.commands, TargetLimits(), self.samples, realtime=True, priority=cfg.control_thread_priority
+        )
+        self._t0 = time.perf_counter()
+        self.loop.start()
+        logger.info("%s connected: backend=%s controller=%s camera=%s", self, cfg.backend, self.controller_name, cfg.camera)
+
+    def disconnect(self) -> None:
+        if self.loop is None:
+            return
+        self.loop.stop()
+        stats = self.stats()
+        self.backend.disconnect()
+        self.loop = None
+        logger.info("%s disconnected: %s", self, json.dumps(stats))
+        if self.config.stats_path:
+            path = Path(self.config.stats_path)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(stats, indent=2))
+
+    def stats(self) -> dict[str, Any]:
+        """Control-loop, observation and back-end counters (also logged at disconnect)."""
+        loop = self.loop
+        out: dict[str, Any] = {"controller": self.controller_name, "backend": self.config.backend}
+        if loop is not None:
+            out.update(loop.stats.summary())
+            wall = time.perf_counter() - self._t0
+            out["wall_s"] = wall
+            out["slewed_ticks"] = loop.slewed_ticks
+            out["realtime_priority"] = loop.priority_set
+            out["fault"] = repr(loop.fault) if loop.fault else None
+        if self.samples is not None:
+            out.update(
+                observations=self.samples.returned,
+                observation_drops=self.samples.dropped,
+                observation_restarts=self.samples.restarts,
+                observations_skipped_after_pauses=self.samples.skipped,
+            )
+        if self.commands is not None:
+            out.update(commands_received=self.commands.received, safe_holds=self.commands.holds)
+        if self.backend is not None:
+            out.update(self.backend.stats())
+        return out
+
+    # -- I/O ------------------------------------------------------------------------------------------
+
+    def _require_connected(self) -> None:
+        if self.loop is None:
+            raise RobotNotConnectedError(f"{self} is not connected; call connect() first")
+        if self.loop.fault is not None:
+            raise RuntimeError(f"{self}: the control loop stopped after repeated errors: {self.loop.fault!r}")
+
+    def _next_sample(self) -> tuple[TickSample, np.ndarray | None]:
+        cam = self.backend.camera
+        timeout = self.config.observation_timeout_s
+        sample = self.samples.next(timeout, (lambda: cam.latest_time) if cam is not None else (lambda: None))
+        if sample is None:
+            self._require_connected()
+            raise TimeoutError(f"{self}: no control tick within {timeout} s")
+        if cam is None:
+            return sample, None
+        image = cam.image_at(sample.time, timeout)
+        if image is None:
+            raise TimeoutError(
+                f"{self}: no head-camera frame after t={sample.time:.3f} s within {timeout} s ({self.backend.stats()})"
+            )
+        return sample, image
+
+    def get_observation(self) -> dict[str, Any]:
+        """The next 50 Hz tick: its state (`STATE_NAMES`) and, with a camera, the head image at its instant."""
+        self._require_connected()
+        sample, image = self._next_sample()
+        s = sample.state
+        head = s.head_pos if s.head_pos is not None else H.HEAD_DEFAULT
+        values = state_vector(s.joint_pos, sample.hands, s.imu_quat, head)
+        obs: dict[str, Any] = dict(zip(STATE_NAMES, values.tolist(), strict=True))
+        if image is not None:
+            obs[CAMERA_KEY] = image
+        return obs
+
+    def send_action(self, action: dict[str, Any]) -> dict[str, Any]:
+        """Make `action` (a whole-body command, `ACTION_NAMES`) the command from the next tick on.
+
+        Raises `layout.ActionError` for malformed actions (the robot keeps its last good command).
+        Returns the command as the robot will track it.
+        """
+        self._require_connected()
+        command = parse_action(action)
+        self.commands.push(command, self.backend_time())
+        return command.to_dict()
+
+    def backend_time(self) -> float:
+        """The robot clock at the latest tick (commands are stamped with it; they apply from the next tick)."""
+        t = self.loop.last_tick_time if self.loop is not None else None
+        return 0.0 if t is None else t

@@ -1,0 +1,93 @@
+"""`OmniCloneTeleop`: LeRobot's `Teleoperator` interface on a stream of whole-body reference frames.
+
+Each `get_action()` is the source's newest frame as an `omniclone_g1` action: joint positions,
+hand targets (open when the source has none), the pelvis orientation and the head targets (the
+head's default when the source has none).
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+from lerobot.teleoperators.teleoperator import Teleoperator
+
+from omniclone import rotations as rot
+from omniclone.collect.config_omniclone_teleop import TELEOP_TYPE, OmniCloneTeleopConfig
+from omniclone.collect.frame_sources import FrameSource, make_frame_source
+from omniclone.collect.layout import ACTION_NAMES, Command
+from omniclone.embodiment import head as H
+from omniclone.embodiment.hands import HAND_DEFAULT
+from omniclone.motion.frame import ReferenceFrame
+
+
+def frame_to_command(frame: ReferenceFrame) -> Command:
+    return Command(
+        np.asarray(frame.joint_pos, dtype=np.float64),
+        HAND_DEFAULT.copy() if frame.hand_pos is None else np.asarray(frame.hand_pos, dtype=np.float64),
+        rot.quat_canonical(rot.quat_normalize(np.asarray(frame.root_quat, dtype=np.float64))),
+        H.HEAD_DEFAULT.copy() if frame.head_pos is None else np.asarray(frame.head_pos, dtype=np.float64),
+    )
+
+
+class TeleopNotConnectedError(RuntimeError):
+    pass
+
+
+class OmniCloneTeleop(Teleoperator):
+    config_class = OmniCloneTeleopConfig
+    name = TELEOP_TYPE
+
+    def __init__(self, config: OmniCloneTeleopConfig) -> None:
+        super().__init__(config)
+        self.config = config
+        self.source: FrameSource | None = None
+        self._last: dict[str, float] | None = None
+
+    @cached_property
+    def action_features(self) -> dict[str, type]:
+        return dict.fromkeys(ACTION_NAMES, float)
+
+    @cached_property
+    def feedback_features(self) -> dict:
+        return {}
+
+    @property
+    def is_connected(self) -> bool:
+        return self.source is not None
+
+    @property
+    def is_calibrated(self) -> bool:
+        return True
+
+    def calibrate(self) -> None:
+        pass
+
+    def configure(self) -> None:
+        pass
+
+    def connect(self, calibrate: bool = True) -> None:
+        if self.source is not None:
+            raise RuntimeError(f"{self} is already connected")
+        source = make_frame_source(self.config)
+        source.start()
+        self.source = source
+
+    def get_action(self) -> dict[str, Any]:
+        if self.source is None:
+            raise TeleopNotConnectedError(f"{self} is not connected; call connect() first")
+        frame = self.source.latest()
+        if frame is not None and frame.is_finite():
+            self._last = frame_to_command(frame).to_dict()
+        if self._last is None:
+            raise TimeoutError(f"{self}: the {self.config.source} source has not delivered a frame yet")
+        return dict(self._last)
+
+    def send_feedback(self, feedback: dict[str, Any]) -> None:
+        pass  # the operator gets no force feedback
+
+    def disconnect(self) -> None:
+        if self.source is not None:
+            self.source.stop()
+            self.source = None

@@ -1,0 +1,203 @@
+"""Back-end `sim`: the G1 in MuJoCo (`G1Sim`) with its head camera rendered at 30 Hz, like the D455.
+
+Physics: each `write_targets` holds the PD targets for one 20 ms period (4 physics steps of 5 ms,
+PD at physics rate), so the robot clock is simulation time. Camera: a capture is due every
+1/30 s of simulation time; it happens at the first physics step at or after that instant (capture
+times fall on the 5 ms physics grid, within 5 ms of the nominal 30 Hz instants, and are stamped
+exactly). The control thread only copies the pose (qpos) at a capture; a camera thread renders it
+offscreen with its own `MjData` and GL context, so rendering (~15 ms) never delays a control tick.
+A capture still waiting when the next one is due is dropped and counted (the camera then runs
+slower, as a real one would under load).
+
+Hands: the G1's MJCF has no hands, so the two Inspire hands are simulated as commanded-position
+actuators with a first-order response, h' = (u - h) / tau (tau = `hand_time_constant_s`).
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from omniclone.collect.backend import register_backend
+from omniclone.collect.interpolation import CameraFrame, FrameTimeline
+from omniclone.collect.safety import Targets
+from omniclone.collect.synthetic_camera import synthetic_frame
+from omniclone.embodiment import head as H
+from omniclone.embodiment.hands import HAND_DEFAULT
+from omniclone.embodiment.state import RobotState
+from omniclone.embodiment.timing import CAMERA_HZ, DECIMATION, POLICY_DT
+from omniclone.sim.g1sim import G1Sim, G1SimConfig
+
+CAMERA_MODES: tuple[str, ...] = ("render", "synthetic", "none")
+
+
+class FirstOrderHands:
+    """Two commanded-position hands: each joint approaches its target with time constant tau."""
+
+    def __init__(self, tau: float) -> None:
+        self.tau = tau
+        self.pos = HAND_DEFAULT.copy()
+
+    def step(self, target: np.ndarray, dt: float) -> None:
+        gain = 1.0 if self.tau <= 0 else 1.0 - np.exp(-dt / self.tau)
+        self.pos = self.pos + gain * (target - self.pos)
+
+
+class _Capture:
+    """A one-slot mailbox between the control thread (poses) and the camera thread (images)."""
+
+    def __init__(self) -> None:
+        self._cond = threading.Condition()
+        self._item: tuple[int, float, np.ndarray] | None = None
+        self._stop = False
+        self.dropped = 0
+
+    def put(self, index: int, t: float, qpos: np.ndarray) -> None:
+        with self._cond:
+            if self._item is not None:
+                self.dropped += 1
+            self._item = (index, t, qpos)
+            self._cond.notify()
+
+    def get(self) -> tuple[int, float, np.ndarray] | None:
+        with self._cond:
+            self._cond.wait_for(lambda: self._item is not None or self._stop)
+            item, self._item = self._item, None
+            return None if self._stop else item
+
+    def stop(self) -> None:
+        with self._cond:
+            self._stop = True
+            self._cond.notify_all()
+
+
+class SimBackend:
+    """The simulated G1 behind the `RobotBackend` interface (see `omniclone.collect.backend`)."""
+
+    max_clock_slew = 0.5  # simulation time may run up to 2x slower than wall time when the CPU is starved
+
+    def __init__(self, camera: str = "render", camera_hz: float = CAMERA_HZ, hand_time_constant_s: float = 0.1,
+                 height: int = H.HEAD_CAMERA_HEIGHT, width: int = H.HEAD_CAMERA_WIDTH) -> None:
+        if camera not in CAMERA_MODES:
+            raise ValueError(f"omniclone_g1 sim: camera must be one of {CAMERA_MODES}, got {camera!r}")
+        self.camera_mode = camera
+        self.camera_hz = camera_hz
+        self.camera_shape = (height, width, 3)
+        self.camera: FrameTimeline | None = None if camera == "none" else FrameTimeline()
+        self.hands = FirstOrderHands(hand_time_constant_s)
+        self.sim: G1Sim | None = None
+        self._capture = _Capture()
+        self._thread: threading.Thread | None = None
+        self._next_capture = 0
+        self._camera_error: BaseException | None = None
+        self.render_seconds = 0.0
+        self.frames = 0
+
+    # -- lifecycle --------------------------------------------------------------------------------
+
+    def connect(self) -> None:
+        self.sim = G1Sim(G1SimConfig(decimation=1))
+        self.sim.reset()
+        self._next_capture = 0
+        if self.camera is not None:
+            # One llvmpipe thread: on a small CPU, Mesa's default (one per core) steals the control
+            # thread's core for every frame and is no faster under load (17 ms vs 22-35 ms here).
+            os.environ.setdefault("LP_NUM_THREADS", "1")
+            self._capture = _Capture()
+            ready = threading.Event()
+            self._thread = threading.Thread(target=self._camera_loop, args=(ready,), name="omniclone-sim-camera", daemon=True)
+            self._thread.start()
+            ready.wait(timeout=30.0)
+            self._maybe_capture()  # the frame at t = 0
+
+    def disconnect(self) -> None:
+        self._capture.stop()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+            self._thread = None
+        if self.camera is not None:
+            self.camera.close()
+        if self.sim is not None:
+            self.sim.close()
+            self.sim = None
+
+    # -- the control loop's calls ----------------------------------------------------------------
+
+    def read_state(self) -> RobotState:
+        return self.sim.state()
+
+    def read_hands(self) -> np.ndarray:
+        return self.hands.pos.copy()
+
+    def write_targets(self, targets: Targets) -> None:
+        # G1Sim is built with decimation 1, so each step is one physics step and a capture can fall
+        # between the physics steps of a control period.
+        for _ in range(DECIMATION):
+            self.sim.step(targets.joints, targets.head)
+            self._maybe_capture()
+        self.hands.step(targets.hands, POLICY_DT)
+
+    def stats(self) -> dict[str, Any]:
+        return {
+            "camera": self.camera_mode,
+            "camera_frames": self.frames,
+            "camera_dropped": self._capture.dropped,
+            "camera_mean_render_ms": 1e3 * self.render_seconds / self.frames if self.frames else None,
+            "camera_error": repr(self._camera_error) if self._camera_error else None,
+        }
+
+    # -- camera -------------------------------------------------------------------------------------
+
+    def _maybe_capture(self) -> None:
+        if self.camera is None:
+            return
+        t = self.sim.time
+        if t + 1e-9 >= self._next_capture / self.camera_hz:
+            self._capture.put(self._next_capture, t, self.sim.data.qpos.copy())
+            self._next_capture += 1
+
+    def _camera_loop(self, ready: threading.Event) -> None:
+        renderer = None
+        try:
+            height, width, _ = self.camera_shape
+            model = self.sim.model
+            data = mujoco.MjData(model)
+            if self.camera_mode == "render":
+                renderer = mujoco.Renderer(model, height, width)
+            ready.set()
+            while True:
+                item = self._capture.get()
+                if item is None:
+                    return
+                index, t, qpos = item
+                start = time.perf_counter()
+                if renderer is not None:
+                    data.qpos[:] = qpos
+                    mujoco.mj_kinematics(model, data)
+                    mujoco.mj_comPos(model, data)
+                    mujoco.mj_camlight(model, data)
+                    renderer.update_scene(data, camera=H.HEAD_CAMERA_NAME)
+                    image = renderer.render()
+                else:
+                    image = synthetic_frame(index, height, width)
+                self.render_seconds += time.perf_counter() - start
+                self.frames += 1
+                self.camera.push(CameraFrame(t, image))
+        except BaseException as exc:  # reported through stats() and by the robot's observation timeout
+            self._camera_error = exc
+            ready.set()
+        finally:
+            if renderer is not None:
+                renderer.close()
+
+
+def _from_config(config: Any) -> SimBackend:
+    return SimBackend(camera=config.camera, camera_hz=config.camera_fps, hand_time_constant_s=config.hand_time_constant_s)
+
+
+register_backend("sim", _from_config)
