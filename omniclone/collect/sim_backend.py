@@ -6,8 +6,8 @@ PD at physics rate), so the robot clock is simulation time. Camera: a capture is
 times fall on the 5 ms physics grid, within 5 ms of the nominal 30 Hz instants, and are stamped
 exactly). The control thread only copies the pose (qpos) at a capture; a camera thread renders it
 offscreen with its own `MjData` and GL context, so rendering (~15 ms) never delays a control tick.
-A capture still waiting when the next one is due is dropped and counted (the camera then runs
-slower, as a real one would under load).
+Captures wait in a queue of 3; when the renderer falls that far behind the oldest is dropped and
+counted (the camera then delivers fewer frames, as a real one would under load).
 
 Hands: the G1's MJCF has no hands, so the two Inspire hands are simulated as commanded-position
 actuators with a first-order response, h' = (u - h) / tau (tau = `hand_time_constant_s`).
@@ -15,6 +15,7 @@ actuators with a first-order response, h' = (u - h) / tau (tau = `hand_time_cons
 
 from __future__ import annotations
 
+import collections
 import os
 import threading
 import time
@@ -49,26 +50,27 @@ class FirstOrderHands:
 
 
 class _Capture:
-    """A one-slot mailbox between the control thread (poses) and the camera thread (images)."""
+    """A short queue of poses between the control thread and the camera thread; the oldest is dropped when full."""
 
-    def __init__(self) -> None:
+    def __init__(self, depth: int = 3) -> None:
         self._cond = threading.Condition()
-        self._item: tuple[int, float, np.ndarray] | None = None
+        self._items: collections.deque[tuple[int, float, np.ndarray]] = collections.deque()
+        self._depth = depth
         self._stop = False
         self.dropped = 0
 
     def put(self, index: int, t: float, qpos: np.ndarray) -> None:
         with self._cond:
-            if self._item is not None:
+            if len(self._items) >= self._depth:
+                self._items.popleft()
                 self.dropped += 1
-            self._item = (index, t, qpos)
+            self._items.append((index, t, qpos))
             self._cond.notify()
 
     def get(self) -> tuple[int, float, np.ndarray] | None:
         with self._cond:
-            self._cond.wait_for(lambda: self._item is not None or self._stop)
-            item, self._item = self._item, None
-            return None if self._stop else item
+            self._cond.wait_for(lambda: self._items or self._stop)
+            return None if self._stop else self._items.popleft()
 
     def stop(self) -> None:
         with self._cond:
@@ -97,6 +99,8 @@ class SimBackend:
         self._camera_error: BaseException | None = None
         self.render_seconds = 0.0
         self.frames = 0
+        self.capture_times: list[float] = []  # robot-clock time of every capture, in order
+        self.delivered: list[tuple[int, float]] = []  # (capture index, time) of every frame that reached `camera`
 
     # -- lifecycle --------------------------------------------------------------------------------
 
@@ -109,6 +113,8 @@ class SimBackend:
             # thread's core for every frame and is no faster under load (17 ms vs 22-35 ms here).
             os.environ.setdefault("LP_NUM_THREADS", "1")
             self._capture = _Capture()
+            self.capture_times = []
+            self.delivered = []
             ready = threading.Event()
             self._thread = threading.Thread(target=self._camera_loop, args=(ready,), name="omniclone-sim-camera", daemon=True)
             self._thread.start()
@@ -159,6 +165,7 @@ class SimBackend:
         t = self.sim.time
         if t + 1e-9 >= self._next_capture / self.camera_hz:
             self._capture.put(self._next_capture, t, self.sim.data.qpos.copy())
+            self.capture_times.append(t)
             self._next_capture += 1
 
     def _camera_loop(self, ready: threading.Event) -> None:
@@ -188,6 +195,7 @@ class SimBackend:
                 self.render_seconds += time.perf_counter() - start
                 self.frames += 1
                 self.camera.push(CameraFrame(t, image))
+                self.delivered.append((index, t))
         except BaseException as exc:  # reported through stats() and by the robot's observation timeout
             self._camera_error = exc
             ready.set()

@@ -1,0 +1,127 @@
+"""`omniclone dataset upload|replay`: ship a recorded LeRobot dataset to the Hub, or replay an episode in sim."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "dataset",
+        help="upload a recorded dataset to the Hugging Face Hub, or replay an episode in simulation",
+        description="Work with LeRobot datasets recorded by `lerobot-record --robot.type=omniclone_g1`.",
+    )
+    jobs = parser.add_subparsers(dest="dataset_command", metavar="JOB", title="jobs")
+
+    up = jobs.add_parser(
+        "upload",
+        help="validate a dataset and push it to the Hub",
+        description=(
+            "Validate every file of a recorded dataset (metadata, episode index, parquet rows and timestamps, video "
+            "frame counts, meta/modality.json) and push exactly the dataset's files to the Hub with your token "
+            "(`huggingface-cli login`, $HF_TOKEN or --token). --dry-run validates and prints what would be sent."
+        ),
+    )
+    up.add_argument("root", metavar="DIR", help="dataset folder (the --dataset.root of lerobot-record)")
+    up.add_argument("--repo-id", required=True, help="Hub repository, USER/NAME")
+    up.add_argument("--dry-run", action="store_true", help="validate and list the files; send nothing")
+    up.add_argument("--private", action="store_true", help="create the repository as private")
+    up.add_argument("--token", help="Hugging Face token (default: the logged-in one or $HF_TOKEN)")
+    up.add_argument("--tag", action="append", default=[], help="extra dataset-card tag (repeatable)")
+    up.set_defaults(handler=run_upload)
+
+    rp = jobs.add_parser(
+        "replay",
+        help="replay an episode's command stream through the tracker in G1Sim and report tracking error",
+        description=(
+            "Replay the recorded command stream (action column) of one episode through the controller in the "
+            "simulated G1, from the episode's first recorded state, and report the error against the recorded "
+            "proprioception (observation.state)."
+        ),
+    )
+    rp.add_argument("root", metavar="DIR", help="dataset folder")
+    rp.add_argument("--episode", type=int, required=True, help="episode index")
+    rp.add_argument("--controller", default="auto", help="auto (tracker when installed) | tracker | joint_replay | hold")
+    rp.add_argument("--checkpoint", help="tracker policy file instead of the shipped one")
+    rp.add_argument("--video", help="also write the replay, seen by the tracking camera, to this mp4")
+    rp.add_argument("--json", help="write the report as JSON here")
+    rp.set_defaults(handler=run_replay)
+    parser.set_defaults(handler=lambda args: parser.print_help() or 2)
+
+
+def run_upload(args: argparse.Namespace) -> int:
+    from omniclone.cli import CommandError
+    from omniclone.collect.validate import validate_dataset
+
+    root = Path(args.root)
+    if "/" not in args.repo_id or args.repo_id.count("/") != 1 or not all(args.repo_id.split("/")):
+        raise CommandError(f"--repo-id must be USER/NAME, got {args.repo_id!r}")
+    report = validate_dataset(root)
+    if not report.ok:
+        lines = "\n  ".join(report.errors[:20])
+        more = f"\n  ... and {len(report.errors) - 20} more" if len(report.errors) > 20 else ""
+        raise CommandError(f"{root} is not ready to upload ({len(report.errors)} problem(s)):\n  {lines}{more}")
+    size_mb = report.total_bytes / 2**20
+    print(f"{root}: {report.episodes} episode(s), {report.frames} frames at {report.fps:g} fps, robot {report.robot_type}")
+    print(f"would send {len(report.files)} files ({size_mb:.1f} MB) to https://huggingface.co/datasets/{args.repo_id}")
+    for rel in report.files:
+        print(f"  {rel}")
+    if report.ignored:
+        print(f"left out {len(report.ignored)} file(s) that are not part of the dataset: {', '.join(report.ignored[:5])}"
+              + (" ..." if len(report.ignored) > 5 else ""))
+    if args.dry_run:
+        print("dry run: valid, nothing sent")
+        return 0
+    if os.environ.get("HF_HUB_OFFLINE", "").lower() in {"1", "true", "yes", "on"}:
+        raise CommandError("HF_HUB_OFFLINE is set: cannot reach the Hub (unset it, or use --dry-run)")
+    if args.token:
+        os.environ["HF_TOKEN"] = args.token
+    from huggingface_hub import HfApi
+    from huggingface_hub.errors import HfHubHTTPError, LocalTokenNotFoundError
+
+    try:
+        user = HfApi().whoami()
+    except (LocalTokenNotFoundError, HfHubHTTPError, OSError) as exc:
+        raise CommandError(f"no usable Hugging Face token ({exc}); run `huggingface-cli login` or pass --token") from exc
+    from lerobot.datasets import LeRobotDataset
+
+    dataset = LeRobotDataset(args.repo_id, root=root)
+    dataset.push_to_hub(allow_patterns=report.files, private=args.private, tags=["omniclone", *args.tag])
+    print(f"uploaded as {user.get('name', '?')} to https://huggingface.co/datasets/{args.repo_id}")
+    return 0
+
+
+def run_replay(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from omniclone.cli import CommandError
+    from omniclone.collect.controllers import ControllerUnavailable
+    from omniclone.collect.replay import ReplayError, replay_episode
+
+    bar = tqdm(unit="tick", leave=False)
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.update(done - bar.n)
+
+    try:
+        report = replay_episode(args.root, args.episode, controller=args.controller, checkpoint=args.checkpoint,
+                                video=args.video, progress=progress)
+    except (ReplayError, ControllerUnavailable, ValueError, FileNotFoundError) as exc:
+        raise CommandError(str(exc)) from exc
+    finally:
+        bar.close()
+    r = report
+    fell = "did not fall" if r.replay_fell_at_s is None else f"fell at {r.replay_fell_at_s:.2f} s"
+    print(f"episode {r.episode}: {r.frames} frames ({r.frames / r.recorded_frames_per_s:.2f} s), controller {r.controller}, replay {fell}")
+    print(f"best-fitting lag: {r.lag_ticks} tick(s) ({r.lag_ticks * 1000 / r.recorded_frames_per_s:.0f} ms)")
+    print(f"joint position RMSE {r.joint_rmse_deg:.2f} deg (max {r.joint_max_deg:.1f} deg; {r.joint_rmse_deg_no_lag:.2f} deg without lag)")
+    print(f"waist orientation error {r.waist_orientation_mean_deg:.2f} deg mean; head RMSE {r.head_rmse_deg:.2f} deg; hand RMSE {r.hand_rmse:.3f}")
+    if args.video:
+        print(f"video: {args.video}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(r.as_dict(), indent=2))
+    return 0
