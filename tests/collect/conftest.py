@@ -1,0 +1,50 @@
+"""A dataset recorded by LeRobot's own `lerobot-record` on `omniclone_g1` (sim), shared by the CLI tests."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BIN = Path(sys.executable).parent
+EPISODES, SECONDS, FPS = 2, 2, 50
+REPO_ID = "omniclone/ci_sim"
+
+
+def offline_env(home: Path) -> dict[str, str]:
+    """Nothing may reach the network: the Hub and datasets offline, LeRobot's folders under `home`."""
+    env = dict(os.environ)
+    env.update(HF_HUB_OFFLINE="1", HF_DATASETS_OFFLINE="1", TRANSFORMERS_OFFLINE="1", WANDB_MODE="disabled",
+               HF_HOME=str(home / "hf"), HF_LEROBOT_HOME=str(home / "lerobot"), OMP_NUM_THREADS="1")
+    return env
+
+
+def lerobot_record(root: Path, home: Path, *, episodes: int, seconds: float, camera: str = "render",
+                   stats: Path | None = None, background: bool = False):
+    cmd = [
+        str(BIN / "lerobot-record"), "--robot.type=omniclone_g1", "--teleop.type=omniclone_teleop",
+        f"--robot.camera={camera}", f"--dataset.repo_id={REPO_ID}", f"--dataset.root={root}", f"--dataset.fps={FPS}",
+        f"--dataset.num_episodes={episodes}", f"--dataset.episode_time_s={seconds}", "--dataset.reset_time_s=0",
+        "--dataset.single_task=stand and turn in place", "--dataset.push_to_hub=false", "--dataset.streaming_encoding=true",
+        "--dataset.rgb_encoder.vcodec=h264", "--dataset.rgb_encoder.preset=ultrafast", "--dataset.encoder_threads=1",
+        "--play_sounds=false",
+    ]
+    if stats is not None:
+        cmd.append(f"--robot.stats_path={stats}")
+    if background:
+        return subprocess.Popen(cmd, env=offline_env(home), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    return subprocess.run(cmd, env=offline_env(home), capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture(scope="session")
+def recorded(tmp_path_factory) -> dict:
+    """lerobot-record: 2 episodes of 2 s at 50 Hz, the rendered head camera, the default teleop clip."""
+    base = tmp_path_factory.mktemp("lerobot_cli")
+    root, stats = base / "dataset", base / "record_stats.json"
+    result = lerobot_record(root, base, episodes=EPISODES, seconds=SECONDS, stats=stats)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return {"root": root, "home": base, "stats": json.loads(stats.read_text()), "log": result.stderr}
