@@ -19,7 +19,7 @@ thread, one tick every 20 ms, in this order: `read_state`, `read_hands`, then `w
 - `camera_shape: tuple[int, int, int]`: (height, width, 3) of those frames.
 - `stats() -> dict`: counters worth reporting (frames captured/dropped, transport errors, ...).
 - optional `max_clock_slew: float` (default 0.01): how much longer than 20 ms a tick may be made
-  while the caller catches up (see `control_loop`); the simulator allows 0.5.
+  while the caller catches up (see `control_loop`); the simulator allows 3.0.
 
 Back-ends are found by name in `BACKENDS` (`register_backend(name, factory)`); the factory takes the
 robot's `OmniCloneG1Config`. `sim` (the embedded default) is `SimBackend`; the Unitree DDS back-end

@@ -35,7 +35,7 @@ class OmniCloneG1Config(RobotConfig):
     # get_observation() waits at most this long for the next synchronised sample.
     observation_timeout_s: float = 2.0
     # Synchronised samples a slow caller may fall behind before the oldest are dropped.
-    max_observation_backlog: int = 10
+    max_observation_backlog: int = 25
     # Free disk space required at the dataset root before recording starts (MB).
     min_free_disk_mb: int = 1024
     # Real-time (SCHED_FIFO) priority of the 50 Hz control thread when the OS allows it; 0 = normal.

@@ -10,8 +10,8 @@ tick apart, whatever rate the caller runs at:
   and wait whenever the camera is late) would build an ever-growing backlog; while a caller is
   active and complete samples pile up, the tick period is stretched in proportion to the backlog,
   up to the back-end's `max_clock_slew` (hardware 1 %; the simulator, whose clock is simulation
-  time, 50 %: on a starved CPU it slows down rather than skip ticks) — every tick stays exactly
-  20 ms of robot time;
+  time, up to 4x slower: on a starved CPU it slows down rather than skip ticks) — every tick stays
+  exactly 20 ms of robot time;
 - a caller that pauses for more than `restart_gap_s` (saving an episode) restarts at the newest
   complete sample (the samples it skipped are counted apart);
 - a caller too slow to follow loses the oldest samples beyond `max_backlog` (counted).
@@ -58,7 +58,7 @@ class TickSample:
 class SampleQueue:
     """Tick samples waiting for the caller, oldest first; thread-safe."""
 
-    def __init__(self, max_backlog: int = 10, restart_gap_s: float = 0.25) -> None:
+    def __init__(self, max_backlog: int = 25, restart_gap_s: float = 0.25) -> None:
         self.max_backlog = max_backlog
         self.restart_gap_s = restart_gap_s
         self._items: collections.deque[TickSample] = collections.deque()
@@ -177,6 +177,7 @@ class ControlLoop:
         self.priority = priority
         self.priority_set = False
         self.last_tick_time: float | None = None  # robot clock of the latest tick
+        self.last_command: Command | None = None  # the command the latest tick tracked
 
     def start(self) -> None:
         self._stop.clear()
@@ -247,7 +248,7 @@ class ControlLoop:
             slew = 0.0
             if self.samples.consumer_active():
                 extra = self.samples.complete_backlog(self._camera_time()) - 2  # one camera frame completes up to 2 ticks at once
-                slew = self.max_slew * min(1.0, max(0, extra) / 4)
+                slew = self.max_slew * min(1.0, max(0, extra) / 8)
                 self.slewed_ticks += slew > 0
             due += period * (1.0 + slew)
             if self.realtime and time.perf_counter() > due + period:
@@ -270,4 +271,5 @@ class ControlLoop:
         backend.write_targets(targets)
         if report.any:
             self.stats.limited_ticks += 1
+        self.last_command = command
         self.samples.push(TickSample(k, state.time, state, hands, command, self.commands.mode))

@@ -186,10 +186,10 @@ class OmniCloneG1(Robot):
         """
         self._require_connected()
         command = parse_action(action)
-        self.commands.push(command, self.backend_time())
+        self.commands.push(command, self._robot_clock())
         return command.to_dict()
 
-    def backend_time(self) -> float:
+    def _robot_clock(self) -> float:
         """The robot clock at the latest tick (commands are stamped with it; they apply from the next tick)."""
         t = self.loop.last_tick_time if self.loop is not None else None
         return 0.0 if t is None else t

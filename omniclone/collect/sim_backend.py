@@ -81,7 +81,7 @@ class _Capture:
 class SimBackend:
     """The simulated G1 behind the `RobotBackend` interface (see `omniclone.collect.backend`)."""
 
-    max_clock_slew = 0.5  # simulation time may run up to 2x slower than wall time when the CPU is starved
+    max_clock_slew = 3.0  # simulation time may run up to 4x slower than wall time when the CPU is starved
 
     def __init__(self, camera: str = "render", camera_hz: float = CAMERA_HZ, hand_time_constant_s: float = 0.1,
                  height: int = H.HEAD_CAMERA_HEIGHT, width: int = H.HEAD_CAMERA_WIDTH) -> None:

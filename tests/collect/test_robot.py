@@ -63,8 +63,7 @@ def test_safe_hold_when_commands_stop(robot):
     assert robot.commands.mode == "track"
     time.sleep(0.8)  # > timeout 0.2 s + hold blend 0.3 s
     assert robot.commands.mode == "hold" and robot.commands.holds == holds + 1
-    reference = robot.commands.command_at(robot.loop.last_tick_time, robot.backend.read_state())
-    np.testing.assert_allclose(reference.joint_pos, DEFAULT_JOINT_POS, atol=1e-9)
+    np.testing.assert_allclose(robot.loop.last_command.joint_pos, DEFAULT_JOINT_POS, atol=1e-9)
 
 
 def test_recorded_images_are_the_right_blends_at_50hz(tmp_path):

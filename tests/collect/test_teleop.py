@@ -1,0 +1,61 @@
+"""omniclone_teleop: a motion file played in real time, looped with its heading carried over; clear source errors."""
+
+import numpy as np
+import pytest
+
+from omniclone import rotations as rot
+from omniclone.collect import OmniCloneTeleop, OmniCloneTeleopConfig
+from omniclone.collect.frame_sources import FrameSourceError, MotionFileSource, make_frame_source
+from omniclone.collect.layout import parse_action
+from omniclone.motion import save_motion
+from tests.helpers import swaying_clip
+
+
+class FakeClock:
+    def __init__(self):
+        self.t = 100.0
+
+    def __call__(self):
+        return self.t
+
+
+def test_motion_source_plays_in_real_time_and_loops_with_heading():
+    clip = swaying_clip(seconds=2.0, yaw_rate=0.3)
+    clock = FakeClock()
+    src = MotionFileSource(clip, loop=True, speed=1.0, clock=clock)
+    assert src.latest() is None
+    src.start()
+    clock.t += 0.5
+    f = src.latest()
+    np.testing.assert_allclose(f.joint_pos, clip.frame_at(0.5).joint_pos)
+    assert rot.quat_yaw(f.root_quat) == pytest.approx(0.3 * 0.5, abs=1e-6)  # heading relative to the clip's start
+    clock.t += 2.0  # 2.5 s: second pass, 0.5 s in, one pass of heading (0.6 rad) ahead
+    f = src.latest()
+    np.testing.assert_allclose(f.joint_pos, clip.frame_at(0.5).joint_pos)
+    assert rot.quat_yaw(f.root_quat) == pytest.approx(0.6 + 0.15, abs=1e-6)
+
+
+def test_teleop_actions_are_valid_robot_commands(tmp_path):
+    path = tmp_path / "sway.npz"
+    save_motion(swaying_clip(seconds=1.0), path)
+    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(motion=str(path)))
+    teleop.connect()
+    try:
+        action = teleop.get_action()
+        command = parse_action(action)
+        assert set(action) == set(teleop.action_features)
+        np.testing.assert_allclose(command.hand_pos, 0.0)
+        assert np.linalg.norm(command.waist_quat) == pytest.approx(1.0)
+    finally:
+        teleop.disconnect()
+
+
+def test_frame_source_errors_are_clear(tmp_path):
+    with pytest.raises(FrameSourceError, match="no such file"):
+        make_frame_source(OmniCloneTeleopConfig(motion=str(tmp_path / "missing.npz")))
+    with pytest.raises(FrameSourceError, match="teleop receiver"):
+        make_frame_source(OmniCloneTeleopConfig(source="udp"))
+    with pytest.raises(FrameSourceError, match="must be one of"):
+        make_frame_source(OmniCloneTeleopConfig(source="carrier-pigeon"))
+    with pytest.raises(ValueError, match="speed"):
+        OmniCloneTeleopConfig(speed=0)
