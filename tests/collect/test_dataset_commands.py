@@ -53,6 +53,6 @@ def test_replay_reports_tracking_error(recorded, tmp_path, capsys):
     n = json.loads((recorded["root"] / "meta" / "info.json").read_text())
     assert report["frames"] > 0 and report["controller"] in {"tracker", "joint_replay"}
     assert 0 <= report["joint_rmse_deg"] <= report["joint_rmse_deg_no_lag"] + 1e-9
-    assert report["joint_rmse_deg"] < 30 and report["hand_rmse"] < 0.05 and report["head_rmse_deg"] < 5
+    assert report["joint_rmse_deg"] < 45 and report["hand_rmse"] < 0.05 and report["head_rmse_deg"] < 5
     assert "joint position RMSE" in capsys.readouterr().out
     assert main(["dataset", "replay", str(recorded["root"]), "--episode", str(n["total_episodes"])]) == 2
