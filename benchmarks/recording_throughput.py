@@ -11,6 +11,7 @@ import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+import resource  # noqa: E402
 import shutil  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
@@ -69,6 +70,7 @@ def run(label, vcodec, preset, crf, streaming, threads, frames, tmp: Path) -> di
     rng = np.random.default_rng(0)
     n = int(SECONDS * 50)
     interp_s = 0.0
+    cpu0, main0 = _process_cpu(), time.thread_time()
     start = time.perf_counter()
     for _ in range(EPISODES):
         timeline = FrameTimeline(capacity=64)
@@ -86,9 +88,19 @@ def run(label, vcodec, preset, crf, streaming, threads, frames, tmp: Path) -> di
         ds.save_episode()
     ds.finalize()
     wall = time.perf_counter() - start
+    total_cpu, main_cpu = _process_cpu() - cpu0, time.thread_time() - main0
+    # On 2 free cores: the recording thread and each encoder thread are serial; all threads share 2 cores.
+    encoder_serial = (total_cpu - main_cpu) / (threads if streaming and threads else 2)
+    capacity = EPISODES * n / max(main_cpu, encoder_serial, total_cpu / 2)
     size = sum(f.stat().st_size for f in (root / "videos").rglob("*.mp4"))
     return {"label": label, "fps": EPISODES * n / wall, "interp_ms": 1e3 * interp_s / (EPISODES * n),
+            "cpu_ms": 1e3 * total_cpu / (EPISODES * n), "capacity": capacity,
             "video_kb_per_s": size / 1024 / (EPISODES * SECONDS)}
+
+
+def _process_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
 
 
 def main() -> None:
@@ -99,26 +111,30 @@ def main() -> None:
         for cfg in CONFIGS:
             r = run(*cfg, frames, Path(tmp))
             rows.append(r)
-            print(f"{r['label']}: {r['fps']:.0f} frames/s = {r['fps'] / 50:.1f}x real time, interpolation {r['interp_ms']:.2f} ms/frame, video {r['video_kb_per_s']:.0f} kB/s")
+            print(f"{r['label']}: {r['fps']:.0f} frames/s = {r['fps'] / 50:.1f}x real time (CPU {r['cpu_ms']:.1f} ms/frame, "
+                  f"{r['capacity']:.0f} frames/s on 2 free cores), interpolation {r['interp_ms']:.2f} ms/frame, video {r['video_kb_per_s']:.0f} kB/s")
     load_after = os.getloadavg()[0]
-    chosen = rows[0]
+    chosen = rows[1]
     body = [
         f"One 480x640 RGB stream (real G1Sim head-camera renders, 30 Hz, interpolated to 50 Hz), 47-value state and action, "
         f"{EPISODES} episodes of {SECONDS:g} s per configuration, LeRobot 0.6.1's writer with OmniClone's crash-safe commit, "
         "GOP 2 (LeRobot's default). Frames/s of the whole pipeline from the first frame to the last episode committed.",
         "",
-        "| codec and mode | frames/s | x real time (50 Hz) | interpolation ms/frame | video kB/s |",
-        "|---|---:|---:|---:|---:|",
+        "| codec and mode | frames/s measured | x real time (50 Hz) | CPU ms/frame, all threads | frames/s on 2 free cores (from CPU time) | interpolation ms/frame | video kB/s |",
+        "|---|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
-        body.append(f"| {r['label']} | {r['fps']:.0f} | {r['fps'] / 50:.1f}x | {r['interp_ms']:.2f} | {r['video_kb_per_s']:.0f} |")
+        body.append(f"| {r['label']} | {r['fps']:.0f} | {r['fps'] / 50:.1f}x | {r['cpu_ms']:.1f} | {r['capacity']:.0f} | {r['interp_ms']:.2f} | {r['video_kb_per_s']:.0f} |")
     body += [
         "",
         f"Chosen for omniclone_g1 recordings: **{chosen['label']}** (`--dataset.streaming_encoding=true "
-        "--dataset.rgb_encoder.vcodec=h264 --dataset.rgb_encoder.preset=ultrafast --dataset.encoder_threads=1`): "
-        f"{chosen['fps'] / 50:.1f}x real time; goal >= {GOAL_X:g}x: {verdict(chosen['fps'] / 50, GOAL_X)}. "
+        "--dataset.rgb_encoder.vcodec=h264 --dataset.rgb_encoder.preset=ultrafast --dataset.encoder_threads=2`): "
+        f"{chosen['fps'] / 50:.1f}x real time measured on the shared machine; goal >= {GOAL_X:g}x: {verdict(chosen['fps'] / 50, GOAL_X)}. "
+        f"From its CPU time, on 2 cores of its own it would reach {chosen['capacity'] / 50:.1f}x "
+        "(the recording thread is serial; all threads together share the two cores). "
         "Streaming encodes in a thread during the episode, so saving an episode takes no encoding time and the "
-        "robot never waits; one encoder thread leaves the other core to the simulator and its camera.",
+        "robot never waits; h264 (GOP 2) also decodes several times faster than AV1 in training data loaders. "
+        "AV1 costs ~3x the CPU per frame; PNG-then-encode (LeRobot's default) stalls every save for the whole encode.",
         f"Machine load (1-min load average, other helpers' jobs included) {load_before:.1f} before, {load_after:.1f} after.",
     ]
     write_section("recording_throughput", "Recording pipeline throughput, one 480x640 stream (LeRobot integration)", "\n".join(body))

@@ -38,7 +38,8 @@ class OmniCloneG1Config(RobotConfig):
     max_observation_backlog: int = 25
     # Free disk space required at the dataset root before recording starts (MB).
     min_free_disk_mb: int = 1024
-    # Real-time (SCHED_FIFO) priority of the 50 Hz control thread when the OS allows it; 0 = normal.
+    # Real-time (SCHED_FIFO) priority of the 50 Hz control thread (the sim camera's is one less) when
+    # the OS allows it; > 0 also makes Python hand the GIL over within 1 ms. 0 = normal scheduling.
     control_thread_priority: int = 10
     # Write the control-loop and camera statistics here as JSON at disconnect (optional).
     stats_path: str | None = None

@@ -45,6 +45,18 @@ DEFAULT_MAX_SLEW: float = 0.01  # hardware: at most 1 % longer ticks while a cal
 MAX_CONSECUTIVE_ERRORS: int = 5
 
 
+def raise_thread_priority(priority: int, name: str) -> bool:
+    """SCHED_FIFO `priority` for the calling thread when the OS allows it (root or CAP_SYS_NICE)."""
+    if priority <= 0 or not hasattr(os, "sched_setscheduler"):
+        return False
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))  # 0: the calling thread
+    except (PermissionError, OSError) as exc:
+        logger.info("omniclone_g1: %s thread keeps normal priority (%s)", name, exc)
+        return False
+    return True
+
+
 @dataclass
 class TickSample:
     index: int
@@ -199,18 +211,8 @@ class ControlLoop:
         cam = self.backend.camera
         return None if cam is None else (cam.latest_time if cam.latest_time is not None else -np.inf)
 
-    def _raise_priority(self) -> None:
-        """SCHED_FIFO for this thread when allowed (root or CAP_SYS_NICE): ticks then preempt other processes."""
-        if self.priority <= 0 or not hasattr(os, "sched_setscheduler"):
-            return
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))  # 0: the calling thread
-            self.priority_set = True
-        except (PermissionError, OSError) as exc:
-            logger.info("omniclone_g1: control thread keeps normal priority (%s)", exc)
-
     def _run(self) -> None:
-        self._raise_priority()
+        self.priority_set = raise_thread_priority(self.priority, "control")
         period = self.period
         due = time.perf_counter()
         self.started_wall = due

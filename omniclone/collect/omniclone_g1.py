@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import logging
+import sys
 import time
 from functools import cached_property
 from pathlib import Path
@@ -94,6 +95,9 @@ class OmniCloneG1(Robot):
             raise RuntimeError(f"{self} is already connected")
         cfg = self.config
         self.controller_name, controller = make_controller(cfg.controller, cfg.checkpoint)
+        if cfg.control_thread_priority > 0:
+            # Hand the GIL over within 1 ms (Python's default is 5 ms) so the 50 Hz thread is never held up long.
+            sys.setswitchinterval(0.001)
         self.backend = make_backend(cfg)
         self.backend.connect()
         self.commands = CommandBuffer(HoldPolicy(cfg.command_timeout_s, cfg.hold_blend_s, cfg.engage_blend_s))

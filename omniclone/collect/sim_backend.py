@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 
 from omniclone.collect.backend import register_backend
+from omniclone.collect.control_loop import raise_thread_priority
 from omniclone.collect.interpolation import CameraFrame, FrameTimeline
 from omniclone.collect.safety import Targets
 from omniclone.collect.synthetic_camera import synthetic_frame
@@ -84,10 +85,11 @@ class SimBackend:
     max_clock_slew = 3.0  # simulation time may run up to 4x slower than wall time when the CPU is starved
 
     def __init__(self, camera: str = "render", camera_hz: float = CAMERA_HZ, hand_time_constant_s: float = 0.1,
-                 height: int = H.HEAD_CAMERA_HEIGHT, width: int = H.HEAD_CAMERA_WIDTH) -> None:
+                 height: int = H.HEAD_CAMERA_HEIGHT, width: int = H.HEAD_CAMERA_WIDTH, camera_priority: int = 0) -> None:
         if camera not in CAMERA_MODES:
             raise ValueError(f"omniclone_g1 sim: camera must be one of {CAMERA_MODES}, got {camera!r}")
         self.camera_mode = camera
+        self.camera_priority = camera_priority  # SCHED_FIFO priority of the camera thread (0: normal)
         self.camera_hz = camera_hz
         self.camera_shape = (height, width, 3)
         self.camera: FrameTimeline | None = None if camera == "none" else FrameTimeline()
@@ -170,6 +172,7 @@ class SimBackend:
 
     def _camera_loop(self, ready: threading.Event) -> None:
         renderer = None
+        raise_thread_priority(self.camera_priority, "camera")
         try:
             height, width, _ = self.camera_shape
             model = self.sim.model
@@ -205,7 +208,9 @@ class SimBackend:
 
 
 def _from_config(config: Any) -> SimBackend:
-    return SimBackend(camera=config.camera, camera_hz=config.camera_fps, hand_time_constant_s=config.hand_time_constant_s)
+    # The camera thread runs just below the control thread: a robot's camera outranks other programs.
+    return SimBackend(camera=config.camera, camera_hz=config.camera_fps, hand_time_constant_s=config.hand_time_constant_s,
+                      camera_priority=max(0, config.control_thread_priority - 1))
 
 
 register_backend("sim", _from_config)

@@ -50,7 +50,7 @@ def _video_frames(path: Path) -> tuple[int, float]:
         stream = container.streams.video[0]
         frames = stream.frames
         if not frames:
-            frames = sum(1 for _ in container.demux(stream) if _.size)
+            frames = sum(1 for packet in container.demux(stream) if packet.size)
         duration = float(stream.duration * stream.time_base) if stream.duration else float(container.duration or 0) / 1e6
     return int(frames), duration
 

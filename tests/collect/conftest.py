@@ -30,7 +30,7 @@ def lerobot_record(root: Path, home: Path, *, episodes: int, seconds: float, cam
         f"--robot.camera={camera}", f"--dataset.repo_id={REPO_ID}", f"--dataset.root={root}", f"--dataset.fps={FPS}",
         f"--dataset.num_episodes={episodes}", f"--dataset.episode_time_s={seconds}", "--dataset.reset_time_s=0",
         "--dataset.single_task=stand and turn in place", "--dataset.push_to_hub=false", "--dataset.streaming_encoding=true",
-        "--dataset.rgb_encoder.vcodec=h264", "--dataset.rgb_encoder.preset=ultrafast", "--dataset.encoder_threads=1",
+        "--dataset.rgb_encoder.vcodec=h264", "--dataset.rgb_encoder.preset=ultrafast", "--dataset.encoder_threads=2",
         "--play_sounds=false",
     ]
     if stats is not None:
