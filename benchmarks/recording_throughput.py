@@ -133,7 +133,7 @@ def main() -> None:
         f"From its CPU time, on 2 cores of its own it would reach {chosen['capacity'] / 50:.1f}x "
         "(the recording thread is serial; all threads together share the two cores). "
         "Streaming encodes in a thread during the episode, so saving an episode takes no encoding time and the "
-        "robot never waits; h264 (GOP 2) also decodes several times faster than AV1 in training data loaders. "
+        "robot never waits. "
         "AV1 costs ~3x the CPU per frame; PNG-then-encode (LeRobot's default) stalls every save for the whole encode.",
         f"Machine load (1-min load average, other helpers' jobs included) {load_before:.1f} before, {load_after:.1f} after.",
     ]
