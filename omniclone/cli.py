@@ -11,7 +11,7 @@ import importlib
 import sys
 
 # (module under omniclone.commands, in the order --help lists them)
-COMMAND_MODULES: tuple[str, ...] = ("demo", "motion")
+COMMAND_MODULES: tuple[str, ...] = ("demo", "motion", "sim_bridge")
 
 
 class CommandError(Exception):
