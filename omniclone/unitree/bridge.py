@@ -11,8 +11,8 @@ Motor modes of the bridge:
 - `command`: the newest command received, while it is younger than `command_timeout_s`;
 - `damping`: commands stopped (controller killed or disconnected): kp = 0, kd = `damping_kd`;
   a new command takes over again.
-With `gantry=True` a spring-damper harness holds the pelvis at its start pose (position and
-orientation), like the elastic band of Unitree's MuJoCo simulator: for controllers that do not balance
+With `gantry=True` a soft weld (a harness, solved implicitly by MuJoCo) holds the pelvis at its start
+pose, like the elastic band of Unitree's MuJoCo simulator: for controllers that do not balance
 (joint replay, start-up tests). Commands with a bad CRC, size or `mode_machine` are dropped and counted. `pause(seconds)` freezes
 physics and publication (a stalled robot for fault tests).
 """
@@ -28,6 +28,7 @@ import numpy as np
 
 from omniclone import rotations as rot
 from omniclone.embodiment.bodies import BODY_NAMES
+from omniclone.embodiment.scene import SceneOptions, build_g1_spec
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, DEFAULT_ROOT_HEIGHT, JOINT_NAMES, KD, KP, NUM_JOINTS
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.sim.g1sim import G1Sim, G1SimConfig
@@ -40,27 +41,26 @@ START_POSES: tuple[str, ...] = ("default", "zero")
 MODES: tuple[str, ...] = ("hold", "command", "damping")
 G1_29DOF_MODE_MACHINE: int = 5  # what the bridge reports; a robot reports its own (5 or 6 for 29-DoF G1s)
 ZERO_POSE_ROOT_HEIGHT: float = 0.793  # pelvis height with straight legs, feet on the floor
-GANTRY_STIFFNESS: tuple[float, float] = (4000.0, 400.0)  # N/m, N m/rad
-GANTRY_DAMPING: tuple[float, float] = (400.0, 40.0)  # N s/m, N m s/rad
+GANTRY_SOLREF: tuple[float, float] = (0.05, 1.0)  # soft weld: 50 ms time constant, critically damped
 
 
-class Gantry:
-    """A spring-damper harness holding the pelvis of a `G1Sim` at a fixed pose (applied each physics step)."""
+def gantry_model() -> mujoco.MjModel:
+    """The G1 scene with a soft weld (equality "gantry") holding the pelvis to a world pose; see `anchor_gantry`."""
+    spec = build_g1_spec(SceneOptions(with_head=True))
+    weld = spec.add_equality(type=mujoco.mjtEq.mjEQ_WELD, name="gantry", name1=BODY_NAMES[0], objtype=mujoco.mjtObj.mjOBJ_BODY)
+    weld.solref = GANTRY_SOLREF
+    return spec.compile()
 
-    def __init__(self, sim: G1Sim) -> None:
-        self.sim = sim
-        self.body = sim.model.body(BODY_NAMES[0]).id
-        self.anchor_pos = sim.data.xpos[self.body].copy()
-        self.anchor_quat = sim.data.xquat[self.body].copy()
 
-    def apply(self) -> None:
-        d = self.sim.data
-        (kf, kt), (df, dt) = GANTRY_STIFFNESS, GANTRY_DAMPING
-        vel = np.empty(6)
-        mujoco.mj_objectVelocity(self.sim.model, d, mujoco.mjtObj.mjOBJ_BODY, self.body, vel, 0)  # [ang, lin] world
-        err = rot.quat_to_axis_angle(rot.quat_mul(self.anchor_quat, rot.quat_conj(d.xquat[self.body])))
-        d.xfrc_applied[self.body, :3] = kf * (self.anchor_pos - d.xpos[self.body]) - df * vel[3:]
-        d.xfrc_applied[self.body, 3:] = kt * err - dt * vel[:3]
+def anchor_gantry(sim: G1Sim) -> None:
+    """Hold the pelvis where it is now (world point = pelvis origin, relative rotation = its inverse)."""
+    m, d = sim.model, sim.data
+    eq = m.equality("gantry").id
+    body = m.body(BODY_NAMES[0]).id
+    m.eq_data[eq, :3] = d.xpos[body]
+    m.eq_data[eq, 3:6] = 0.0
+    m.eq_data[eq, 6:10] = rot.quat_conj(d.xquat[body])
+    m.eq_data[eq, 10] = 1.0  # torque scale
 
 
 @dataclass
@@ -73,7 +73,7 @@ class BridgeConfig:
     mode_machine: int = G1_29DOF_MODE_MACHINE
     realtime: bool = True  # physics paced to wall time (False: as fast as possible, for tests of the bridge itself)
     record: bool = False  # keep a per-step log (`SimBridge.log`)
-    gantry: bool = False  # hold the pelvis at its start pose with a spring-damper harness
+    gantry: bool = False  # hold the pelvis at its start pose with a soft weld (a harness)
 
     def __post_init__(self) -> None:
         if self.start_pose not in START_POSES:
@@ -102,12 +102,12 @@ class SimBridge:
 
     def __init__(self, config: BridgeConfig = BridgeConfig()) -> None:
         self.config = config
-        self.sim = G1Sim(G1SimConfig(decimation=1, with_body_states=False))
+        model = gantry_model() if config.gantry else None
+        self.sim = G1Sim(G1SimConfig(decimation=1, with_body_states=False), model=model)
         m = self.sim.model
         self._act = np.array([m.actuator(n).id for n in JOINT_NAMES])
         self._dof = np.array([m.joint(n).dofadr[0] for n in JOINT_NAMES])
         self.reset()
-        self.gantry = Gantry(self.sim) if config.gantry else None
         self._lock = threading.Lock()
         self._command: tuple[float, int, np.ndarray] | None = None  # (received, seq, record)
         self._stop = threading.Event()
@@ -138,6 +138,8 @@ class SimBridge:
             self.sim.reset(ReferenceFrame(time=0.0, root_pos=np.array([0.0, 0.0, ZERO_POSE_ROOT_HEIGHT]), root_quat=np.array([1.0, 0, 0, 0]),
                                           joint_pos=q, joint_vel=q.copy(), root_lin_vel=z3, root_ang_vel=z3))
             self._hold_q = q
+        if self.config.gantry:
+            anchor_gantry(self.sim)
         self._template = LOWSTATE.new()
         self._template["version"] = (1, 0)
         self._template["mode_pr"] = MODE_PR
@@ -219,8 +221,6 @@ class SimBridge:
         m.actuator_biasprm[a, 0] = kd * dq + tau
         m.actuator_biasprm[a, 1] = -kp
         m.actuator_biasprm[a, 2] = -kd
-        if self.gantry is not None:
-            self.gantry.apply()
         self.sim.step(q)
 
     def _publish(self) -> float:

@@ -114,7 +114,7 @@ class LowLevelClient:
         self.commands = 0
         self._cmd_pub = self.participant.publisher(TOPIC_LOWCMD, LowCmd_)
         self._state_sub = self.participant.subscriber(TOPIC_LOWSTATE, LowState_, self._on_state)
-        self._cmd_probe = self.participant.subscriber(TOPIC_LOWCMD, LowCmd_, lambda _: None)  # sees who else commands
+        self._cmd_probe = self.participant.reader(TOPIC_LOWCMD, LowCmd_)  # sees who else commands
 
     def _on_state(self, data: bytes) -> None:
         now = time.perf_counter()
@@ -148,7 +148,7 @@ class LowLevelClient:
 
     def other_lowcmd_publishers(self) -> int:
         """How many writers besides this client are matched on rt/lowcmd (the robot's own controllers)."""
-        return max(0, self._cmd_probe.matched_publishers() - 1)
+        return max(0, len(self._cmd_probe.get_matched_publications()) - 1)
 
     def stats(self) -> dict[str, int]:
         return {"states": self.states, "bad_crc": self.bad_crc, "bad_size": self.bad_size, "commands": self.commands,

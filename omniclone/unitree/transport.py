@@ -13,13 +13,14 @@ import threading
 from collections.abc import Callable
 
 from cyclonedds._clayer import ddspy_take, ddspy_write  # the calls DataWriter.write / DataReader.take make
-from cyclonedds.core import DDSException, InstanceState, Listener, SampleState, ViewState
+from cyclonedds.core import DDSException, InstanceState, ReadCondition, SampleState, ViewState, WaitSet
 from cyclonedds.domain import Domain, DomainParticipant
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 _ANY_SAMPLE = SampleState.Any | ViewState.Any | InstanceState.Any
+_WAIT_NS = 50_000_000  # reader threads look at their stop flag every 50 ms
 _CONFIG = (
     '<CycloneDDS><Domain Id="any"><General><Interfaces>'
     '<NetworkInterface name="{interface}" priority="default" multicast="default"/>'
@@ -67,6 +68,7 @@ class Participant:
         self._participant = DomainParticipant(domain_id)
         self._topics: dict[str, Topic] = {}
         self._entities: list = []
+        self._subscribers: list[RawSubscriber] = []
 
     def _topic(self, name: str, idl_type: type) -> Topic:
         if name not in self._topics:
@@ -80,11 +82,20 @@ class Participant:
 
     def subscriber(self, topic: str, idl_type: type, on_sample: Callable[[bytes], None]) -> "RawSubscriber":
         sub = RawSubscriber(self._participant, self._topic(topic, idl_type), on_sample)
-        self._entities.append(sub._reader)
+        self._subscribers.append(sub)
         return sub
 
+    def reader(self, topic: str, idl_type: type) -> DataReader:
+        """A plain reader nobody takes from (to see who publishes on a topic: `get_matched_publications`)."""
+        reader = DataReader(self._participant, self._topic(topic, idl_type))
+        self._entities.append(reader)
+        return reader
+
     def close(self) -> None:
-        """Delete readers, writers, topics and the participant (waits for running callbacks)."""
+        """Stop the reader threads, then delete readers, writers, topics and the participant."""
+        for sub in self._subscribers:
+            sub.close()
+        self._subscribers.clear()
         for entity in [*reversed(self._entities), *self._topics.values(), self._participant]:
             entity.__del__()
         self._entities.clear()
@@ -107,25 +118,44 @@ class RawPublisher:
 
 
 class RawSubscriber:
-    """Calls `on_sample(bytes)` for every sample, from the DDS receive thread (keep it short)."""
+    """Calls `on_sample(bytes)` for every sample, from its own reader thread.
+
+    A thread blocked in a WaitSet rather than a DDS listener: a listener runs inside cyclonedds' delivery
+    (holding the reader's lock) and needs the GIL, while a writer in another Python thread of the same
+    process holds the GIL and waits for that lock (a deadlock seen with the bridge and robot in one process).
+    """
 
     def __init__(self, participant: DomainParticipant, topic: Topic, on_sample: Callable[[bytes], None]) -> None:
         self._on_sample = on_sample
         self.errors = 0
         self.last_error: str | None = None
-        self._reader = DataReader(participant, topic, listener=Listener(on_data_available=self._available))
+        self._reader = DataReader(participant, topic)
+        self._condition = ReadCondition(self._reader, _ANY_SAMPLE)
+        self._waitset = WaitSet(participant)
+        self._waitset.attach(self._condition)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f"omniclone-dds-{topic.name}", daemon=True)
+        self._thread.start()
 
-    def _available(self, reader: DataReader) -> None:
-        try:
-            taken = ddspy_take(reader._ref, _ANY_SAMPLE, 16)
-            if isinstance(taken, int):
-                raise DDSException(taken, f"taking {reader.topic.name}")
-            for data, info in taken:
-                if info.valid_data:
-                    self._on_sample(data)
-        except Exception as exc:  # a receive thread never dies on one bad sample
-            self.errors += 1
-            self.last_error = repr(exc)
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            self._waitset.wait(_WAIT_NS)  # releases the GIL while it waits
+            try:
+                taken = ddspy_take(self._reader._ref, _ANY_SAMPLE, 16)
+                if isinstance(taken, int):
+                    raise DDSException(taken, "taking samples")
+                for data, info in taken:
+                    if info.valid_data:
+                        self._on_sample(data)
+            except Exception as exc:  # a receive thread never dies on one bad sample
+                self.errors += 1
+                self.last_error = repr(exc)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        for entity in (self._waitset, self._condition, self._reader):
+            entity.__del__()
 
     def matched_publishers(self) -> int:
         return len(self._reader.get_matched_publications())

@@ -1,0 +1,197 @@
+"""Back-end `unitree` against the DDS simulation bridge on loopback: start-up, tracking, stop, and the faults.
+
+The bridge runs G1Sim at physics rate in real time; the back-end talks to it through rt/lowcmd and
+rt/lowstate on `lo` exactly as it would to a G1 (each test in its own DDS domain).
+"""
+
+import threading
+import time
+
+import mujoco
+from cyclonedds.core import DDSException
+import numpy as np
+import pytest
+
+from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, KD, KP
+from omniclone.embodiment.timing import DECIMATION
+from omniclone.sim.g1sim import G1Sim, G1SimConfig
+from omniclone.unitree.backend import UnitreeBackend, UnitreeBackendConfig, UnitreeBackendError, minimum_jerk
+from omniclone.unitree.bridge import BridgeConfig, SimBridge, gantry_model
+from omniclone.unitree.idl import TOPIC_LOWCMD, TOPIC_LOWSTATE, LowCmd_, LowState_
+from omniclone.unitree.lowlevel import LOWCMD, LOWSTATE, is_damping, joint_command
+from omniclone.unitree.transport import Participant
+from tests.helpers import swaying_clip
+from tests.unitree.conftest import run_50hz, targets, wait_until
+
+pytestmark = pytest.mark.slow
+
+
+def _robot(domain_id: int, **kw) -> UnitreeBackend:
+    return UnitreeBackend(UnitreeBackendConfig(interface="lo", dds_domain_id=domain_id, **kw))
+
+
+def _direct_run(bridge: SimBridge, start_step: int, commands: np.ndarray) -> np.ndarray:
+    """The `sim` back-end's physics for the same targets: G1Sim, each target held 4 physics steps, same harness."""
+    sim = G1Sim(G1SimConfig(decimation=DECIMATION, with_body_states=False), model=gantry_model())
+    sim.model.eq_data[:] = bridge.sim.model.eq_data  # the same harness anchor
+    sim.data.qpos[:] = bridge.log.qpos[start_step - 1]
+    sim.data.qvel[:] = bridge.log.qvel[start_step - 1]
+    mujoco.mj_forward(sim.model, sim.data)
+    joints = []
+    for q in commands:
+        joints.append(sim.state().joint_pos)
+        sim.step(q)
+    return np.array(joints)
+
+
+def test_stand_up_track_and_stop_match_the_sim_backend(domain_id):
+    bridge = SimBridge(BridgeConfig(domain_id=domain_id, start_pose="zero", gantry=True, record=True)).start()
+    robot = _robot(domain_id, startup_s=1.5)
+    try:
+        robot.connect()
+        assert robot.phase == "hold" and robot.startup_ticks == 75
+        # Stand up smoothly: the start-up commands follow the minimum-jerk path from the pose the robot
+        # reported (straight legs, ~0) to the default pose.
+        startup = np.array([rec["motor_cmd"]["q"][:29] for _, _, rec in bridge.log.commands[:75]]).astype(np.float64)
+        s = np.array([minimum_jerk((k + 1) / 75) for k in range(75)])
+        q0 = (startup[0] - s[0] * DEFAULT_JOINT_POS) / (1 - s[0])
+        assert np.abs(q0).max() < 0.05
+        np.testing.assert_allclose(startup, q0 + s[:, None] * (DEFAULT_JOINT_POS - q0), atol=1e-5)
+        assert np.abs(np.diff(startup, axis=0)).max() < 1.9 * np.abs(DEFAULT_JOINT_POS).max() / 75  # peak speed 1.875x mean
+        at_default = robot.read_state().joint_pos
+        # At the default pose: legs within 0.1 rad; waist pitch and arms sag under gravity with mjlab's soft gains
+        # (a tracker compensates; the fixed PD targets of a start-up cannot).
+        assert np.abs(at_default - DEFAULT_JOINT_POS)[:12].max() < 0.1
+
+        clip = swaying_clip(seconds=5.0, fps=50.0)
+        states = run_50hz(robot, lambda k: clip.joint_pos[k], 250)
+        assert robot.phase == "track" and robot.targets_sent == 250
+        assert robot.stats()["unitree_bad_crc"] == 0
+        robot.disconnect()
+        assert robot.damp_reason == "stop"
+        time.sleep(0.2)
+    finally:
+        robot.disconnect()
+        bridge.stop()
+
+    # Stop into damping: after the last tracking command the bridge applied only damping (kp = 0), then timed out into it.
+    log = bridge.log
+    seq_of = {seq: rec for _, seq, rec in log.commands}
+    # (the clip starts at the default pose, like the hold commands before it: find it by its second frame)
+    second = [seq for _, seq, rec in log.commands if np.array_equal(rec["motor_cmd"]["q"][:29], clip.joint_pos[1].astype(np.float32))]
+    first_track = second[0] - 1
+    last_track = first_track + 249
+    for j in range(250):  # every tracking command arrived, in order, intact
+        assert np.array_equal(seq_of[first_track + j]["motor_cmd"]["q"][:29], clip.joint_pos[j].astype(np.float32))
+    assert all(is_damping(seq_of[s]) for s in seq_of if s > last_track)
+    assert bridge.mode == "damping"
+    steps_after = [i for i, s in enumerate(log.command_seq) if s > last_track]
+    assert steps_after and all(np.all(log.kp[i] == 0) for i in steps_after)
+
+    # Same commands on the sim back-end's physics (each target held exactly 4 physics steps), from the bridge's
+    # state when the first tracking target arrived; compared at equal simulation times. Over DDS a 20 ms target
+    # lasts 3 to 5 physics steps (two free-running clocks; now and then one is replaced within a step).
+    start = log.command_seq.index(first_track)
+    bridge_joints = np.array([log.qpos[start + 4 * j - 1][7:36] for j in range(250)])
+    direct_joints = _direct_run(bridge, start, clip.joint_pos[:250])
+    err = np.abs(bridge_joints - direct_joints)
+    print(f"bridge vs direct G1Sim: max {err.max():.4f} rad, rms {np.sqrt((err ** 2).mean()):.4f} rad")
+    assert err.max() < 0.05 and np.sqrt((err**2).mean()) < 0.01
+    # And the robot saw the bridge's states: what it read tracks the reference like the direct run does.
+    robot_joints = np.array([s.joint_pos for s in states])
+    assert np.abs(robot_joints[25:] - direct_joints[25:]).max() < 0.05
+    assert np.abs(direct_joints[50:] - clip.joint_pos[50:250]).mean() < 0.1  # it tracks (PD lag only)
+
+
+def test_bridge_pause_makes_the_robot_damp(domain_id):
+    bridge = SimBridge(BridgeConfig(domain_id=domain_id, gantry=True, record=True)).start()
+    robot = _robot(domain_id, startup_s=0.2)
+    stop = threading.Event()
+    loop = threading.Thread(target=lambda: [run_50hz(robot, lambda k: DEFAULT_JOINT_POS, 1) for _ in iter(stop.is_set, True)])
+    try:
+        robot.connect()
+        loop.start()  # the control loop keeps running throughout
+        assert wait_until(lambda: robot.targets_sent >= 25, 2.0)
+        assert robot.phase == "track"
+        paused_at = bridge.steps
+        t_pause = time.perf_counter()
+        bridge.pause(0.2)
+        assert wait_until(lambda: robot.phase == "damping", 0.3)
+        detected_after = time.perf_counter() - t_pause
+        assert robot.damp_reason.startswith("stale state")
+        assert 0.09 <= detected_after < 0.15  # state_timeout_s = 0.1 after the last state (<= 5 ms before the pause); 100 Hz checks
+        assert wait_until(lambda: robot.targets_ignored >= 10, 1.0)  # the back-end ignores the loop from now on
+        assert robot.phase == "damping"
+    finally:
+        stop.set()
+        if loop.is_alive():
+            loop.join()
+        robot.disconnect()
+        bridge.stop()
+    # After the pause the bridge applied the robot's damping commands at once.
+    resumed = bridge.log.command_seq[paused_at + 1 :]
+    cmds = {seq: rec for _, seq, rec in bridge.log.commands}
+    assert resumed and all(is_damping(cmds[s]) for s in resumed[1:])
+
+
+def test_bad_crc_messages_are_rejected_and_counted(domain_id):
+    bridge = SimBridge(BridgeConfig(domain_id=domain_id, gantry=True, record=True)).start()
+    robot = _robot(domain_id, startup_s=0.2)
+    try:
+        robot.connect()
+        rogue = Participant("lo", domain_id)
+        cmd_pub = rogue.publisher(TOPIC_LOWCMD, LowCmd_)
+        state_pub = rogue.publisher(TOPIC_LOWSTATE, LowState_)
+        wild = joint_command(np.full(29, 1.5), KP, KD, mode_machine=5)
+        wild["crc"] ^= 0xDEAD
+        fake_state = LOWSTATE.seal(LOWSTATE.new())
+        fake_state["motor_state"]["q"][:29] = 2.0  # changed after sealing: bad CRC
+        assert wait_until(lambda: cmd_pub.matched_subscribers() >= 2 and state_pub.matched_subscribers() >= 1, 2.0)
+        for _ in range(10):
+            cmd_pub.write(LOWCMD.encode(wild))
+            state_pub.write(LOWSTATE.encode(fake_state))
+            robot.write_targets(targets(DEFAULT_JOINT_POS))
+            time.sleep(0.02)
+        assert robot.phase == "track"  # forged states do not disturb the robot
+        with pytest.raises(DDSException):  # a truncated sample does not even leave: cyclonedds checks it against the type
+            cmd_pub.write(LOWCMD.encode(wild)[:-8])
+        assert wait_until(lambda: bridge.bad_crc == 10, 1.0)
+        assert wait_until(lambda: robot.stats()["unitree_bad_crc"] == 10, 1.0)
+        assert np.abs(robot.read_state().joint_pos - 2.0).min() > 0.3  # the forged state never reached the robot
+        rogue.close()
+    finally:
+        robot.disconnect()
+        bridge.stop()
+    assert not any(np.allclose(q, 1.5) for q in bridge.log.q_target)  # the forged command never reached the motors
+
+
+def test_fall_detected_from_imu_tilt(domain_id):
+    # No harness and a controller that does not balance: the robot falls within ~2 s of holding its pose.
+    bridge = SimBridge(BridgeConfig(domain_id=domain_id)).start()
+    robot = _robot(domain_id, startup_s=0.0, max_tilt_rad=0.6)
+    try:
+        robot.connect()
+        assert wait_until(lambda: robot.phase == "damping", 6.0, poll=0.02)
+        assert robot.damp_reason.startswith("fall: pelvis tilt")
+        assert wait_until(lambda: bridge.commands_received > 0 and bridge.mode == "command", 1.0)
+    finally:
+        robot.disconnect()
+        bridge.stop()
+
+
+def test_connect_fails_clearly_without_a_robot(domain_id):
+    robot = _robot(domain_id, connect_timeout_s=0.5)
+    with pytest.raises(UnitreeBackendError, match="no valid rt/lowstate on interface 'lo'.*sim-bridge"):
+        robot.connect()
+
+
+def test_second_controller_is_refused(domain_id):
+    bridge = SimBridge(BridgeConfig(domain_id=domain_id, gantry=True)).start()
+    first, second = _robot(domain_id, startup_s=0.2), _robot(domain_id)
+    try:
+        first.connect()
+        with pytest.raises(UnitreeBackendError, match="other publisher"):
+            second.connect()
+    finally:
+        first.disconnect()
+        bridge.stop()
