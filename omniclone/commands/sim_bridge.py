@@ -31,9 +31,12 @@ def register(subparsers) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from omniclone.cli import CommandError
-    from omniclone.unitree.bridge import BridgeConfig, SimBridge
+    import sys
+
+    from omniclone.unitree.bridge import SWITCH_INTERVAL_S, BridgeConfig, SimBridge
     from omniclone.unitree.transport import TransportError
 
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
     try:
         config = BridgeConfig(interface=args.interface, domain_id=args.domain_id, start_pose=args.start_pose,
                               command_timeout_s=args.command_timeout, mode_machine=args.mode_machine, gantry=args.gantry)

@@ -37,6 +37,9 @@ from omniclone.unitree.lowlevel import DAMPING_KD, LOWCMD, LOWSTATE, MODE_PR, MO
 from omniclone.unitree.transport import Participant
 from omniclone.unitree.wire import WireError
 
+# A process running the bridge hands the GIL between its threads every 0.5 ms instead of Python's 5 ms,
+# so a command arriving while the physics thread computes waits at most that long (`omniclone sim-bridge` sets it).
+SWITCH_INTERVAL_S: float = 0.0005
 START_POSES: tuple[str, ...] = ("default", "zero")
 MODES: tuple[str, ...] = ("hold", "command", "damping")
 G1_29DOF_MODE_MACHINE: int = 5  # what the bridge reports; a robot reports its own (5 or 6 for 29-DoF G1s)
@@ -87,7 +90,7 @@ class BridgeLog:
     """One row per physics step (only with `record=True`)."""
 
     time: list[float] = field(default_factory=list)
-    wall: list[float] = field(default_factory=list)  # perf_counter at publication of that step's state
+    wall: list[float] = field(default_factory=list)  # perf_counter when that step's state was handed to DDS
     qpos: list[np.ndarray] = field(default_factory=list)
     qvel: list[np.ndarray] = field(default_factory=list)
     mode: list[str] = field(default_factory=list)
@@ -238,8 +241,10 @@ class SimBridge:
         motors["dq"] = s.joint_vel
         motors["ddq"] = d.qacc[self._dof]
         motors["tau_est"] = s.joint_torque
-        self._state_pub.write(LOWSTATE.encode(LOWSTATE.seal(rec)))
-        return time.perf_counter()
+        data = LOWSTATE.encode(LOWSTATE.seal(rec))
+        published = time.perf_counter()
+        self._state_pub.write(data)
+        return published
 
     def _set_mode(self, mode: str) -> None:
         if mode != self.mode:

@@ -3,7 +3,8 @@
 Samples are written and taken as serialised bytes (`omniclone.unitree.wire` encodes them) through
 cyclonedds' C layer, bypassing its generic Python serialiser; the topics still carry the IDL types of
 `omniclone.unitree.idl`, so discovery and type matching with the robot (or Unitree's SDK) are the
-standard ones. QoS are cyclonedds' defaults, as the SDK uses (reliable writer, best-effort reader).
+standard ones. QoS are cyclonedds' defaults, as the SDK uses (reliable writer, best-effort reader), except that our
+readers keep the last 16 samples rather than 1, so that every sample is seen (and a bad one counted).
 """
 
 from __future__ import annotations
@@ -16,10 +17,12 @@ from cyclonedds._clayer import ddspy_take, ddspy_write  # the calls DataWriter.w
 from cyclonedds.core import DDSException, InstanceState, ReadCondition, SampleState, ViewState, WaitSet
 from cyclonedds.domain import Domain, DomainParticipant
 from cyclonedds.pub import DataWriter
+from cyclonedds.qos import Policy, Qos
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 _ANY_SAMPLE = SampleState.Any | ViewState.Any | InstanceState.Any
+_READER_DEPTH = 16  # samples kept between two takes: none is lost unseen (every one is checked and counted)
 _WAIT_NS = 50_000_000  # reader threads look at their stop flag every 50 ms
 _CONFIG = (
     '<CycloneDDS><Domain Id="any"><General><Interfaces>'
@@ -129,7 +132,7 @@ class RawSubscriber:
         self._on_sample = on_sample
         self.errors = 0
         self.last_error: str | None = None
-        self._reader = DataReader(participant, topic)
+        self._reader = DataReader(participant, topic, qos=Qos(Policy.History.KeepLast(_READER_DEPTH)))
         self._condition = ReadCondition(self._reader, _ANY_SAMPLE)
         self._waitset = WaitSet(participant)
         self._waitset.attach(self._condition)

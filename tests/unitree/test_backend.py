@@ -156,7 +156,7 @@ def test_bad_crc_messages_are_rejected_and_counted(domain_id):
         with pytest.raises(DDSException):  # a truncated sample does not even leave: cyclonedds checks it against the type
             cmd_pub.write(LOWCMD.encode(wild)[:-8])
         assert wait_until(lambda: bridge.bad_crc == 10, 1.0)
-        assert wait_until(lambda: robot.stats()["unitree_bad_crc"] == 10, 1.0)
+        assert wait_until(lambda: robot.stats()["unitree_bad_crc"] == 10, 1.0), robot.stats()
         assert np.abs(robot.read_state().joint_pos - 2.0).min() > 0.3  # the forged state never reached the robot
         rogue.close()
     finally:
