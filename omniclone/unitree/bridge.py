@@ -35,7 +35,6 @@ from omniclone.sim.g1sim import G1Sim, G1SimConfig
 from omniclone.unitree.idl import TOPIC_LOWCMD, TOPIC_LOWSTATE, LowCmd_, LowState_
 from omniclone.unitree.lowlevel import DAMPING_KD, LOWCMD, LOWSTATE, MODE_PR, MOTOR_ENABLED
 from omniclone.unitree.transport import Participant
-from omniclone.unitree.wire import WireError
 
 # A process running the bridge hands the GIL between its threads every 0.5 ms instead of Python's 5 ms,
 # so a command arriving while the physics thread computes waits at most that long (`omniclone sim-bridge` sets it).
@@ -183,13 +182,9 @@ class SimBridge:
 
     def _on_command(self, data: bytes) -> None:
         now = time.perf_counter()
-        try:
-            cmd = LOWCMD.decode(data)
-        except WireError:
-            self.bad_size += 1
-            return
-        if not LOWCMD.crc_ok(cmd):
-            self.bad_crc += 1
+        cmd, fault = LOWCMD.verified(data)
+        if fault is not None:
+            setattr(self, fault, getattr(self, fault) + 1)  # bad_size or bad_crc
             return
         if int(cmd["mode_machine"]) != self.config.mode_machine:
             self.wrong_mode_machine += 1

@@ -19,7 +19,7 @@ from omniclone.embodiment.g1 import DEFAULT_ROOT_HEIGHT, NUM_JOINTS
 from omniclone.embodiment.state import RobotState
 from omniclone.unitree.idl import TOPIC_LOWCMD, TOPIC_LOWSTATE, LowCmd_, LowState_
 from omniclone.unitree.transport import Participant
-from omniclone.unitree.wire import Layout, WireError
+from omniclone.unitree.wire import Layout
 
 LOWCMD = Layout(LowCmd_)
 LOWSTATE = Layout(LowState_)
@@ -118,13 +118,9 @@ class LowLevelClient:
 
     def _on_state(self, data: bytes) -> None:
         now = time.perf_counter()
-        try:
-            record = LOWSTATE.decode(data)
-        except WireError:
-            self.bad_size += 1
-            return
-        if not LOWSTATE.crc_ok(record):
-            self.bad_crc += 1
+        record, fault = LOWSTATE.verified(data)
+        if fault is not None:
+            setattr(self, fault, getattr(self, fault) + 1)  # bad_size or bad_crc
             return
         with self._cond:
             self.states += 1

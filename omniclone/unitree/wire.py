@@ -134,6 +134,15 @@ class Layout:
         return c.view(self.dtype).reshape(())
 
 
+    def verified(self, data: bytes) -> tuple[np.ndarray | None, str | None]:
+        """(record, None) for a well-formed sample with a good CRC, else (None, "bad_size" | "bad_crc")."""
+        try:
+            record = self.decode(data)
+        except WireError:
+            return None, "bad_size"
+        return (record, None) if self.crc_ok(record) else (None, "bad_crc")
+
+
 def crc32_core(data: bytes) -> int:
     """Unitree's `crc32_core` over `data` read as little-endian uint32 words (len(data) % 4 == 0)."""
     if len(data) % 4:

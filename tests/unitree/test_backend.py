@@ -27,6 +27,9 @@ pytestmark = pytest.mark.slow
 
 
 def _robot(domain_id: int, **kw) -> UnitreeBackend:
+    # Looser watchdogs than the robot's defaults (0.1 s) where a test does not exercise them: a shared 2-core CI
+    # machine can stall a Python thread for 100 ms.
+    kw = {"targets_timeout_s": 0.3, "state_timeout_s": 0.15, **kw}
     return UnitreeBackend(UnitreeBackendConfig(interface="lo", dds_domain_id=domain_id, **kw))
 
 
@@ -105,7 +108,7 @@ def test_stand_up_track_and_stop_match_the_sim_backend(domain_id):
 
 def test_bridge_pause_makes_the_robot_damp(domain_id):
     bridge = SimBridge(BridgeConfig(domain_id=domain_id, gantry=True, record=True)).start()
-    robot = _robot(domain_id, startup_s=0.2)
+    robot = _robot(domain_id, startup_s=0.2, state_timeout_s=0.1)
     stop = threading.Event()
     loop = threading.Thread(target=lambda: [run_50hz(robot, lambda k: DEFAULT_JOINT_POS, 1) for _ in iter(stop.is_set, True)])
     try:
@@ -174,6 +177,24 @@ def test_fall_detected_from_imu_tilt(domain_id):
         assert wait_until(lambda: robot.phase == "damping", 6.0, poll=0.02)
         assert robot.damp_reason.startswith("fall: pelvis tilt")
         assert wait_until(lambda: bridge.commands_received > 0 and bridge.mode == "command", 1.0)
+    finally:
+        robot.disconnect()
+        bridge.stop()
+
+
+def test_silent_control_loop_makes_the_robot_damp(domain_id):
+    bridge = SimBridge(BridgeConfig(domain_id=domain_id, gantry=True)).start()
+    robot = _robot(domain_id, startup_s=0.2, targets_timeout_s=0.1)
+    try:
+        robot.connect()
+        time.sleep(0.3)
+        assert robot.phase == "hold"  # before the first targets the back-end holds the default pose itself
+        run_50hz(robot, lambda k: DEFAULT_JOINT_POS, 10)
+        t_last = time.perf_counter()
+        assert wait_until(lambda: robot.phase == "damping", 0.3)
+        assert 0.08 <= time.perf_counter() - t_last < 0.15  # 0.1 s after the last targets (sent <= 20 ms before t_last)
+        assert robot.damp_reason.startswith("control loop silent")
+        assert wait_until(lambda: is_damping(bridge._command[2]), 0.2)
     finally:
         robot.disconnect()
         bridge.stop()

@@ -37,18 +37,20 @@ ROBOT = textwrap.dedent(
 )
 
 
-def _start_robot(domain_id: int) -> subprocess.Popen:
+def _start_robot(bridge: SimBridge) -> subprocess.Popen:
+    """The robot process, tracking (the bridge applies its commands)."""
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    proc = subprocess.Popen([sys.executable, "-c", ROBOT, str(domain_id)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    proc = subprocess.Popen([sys.executable, "-c", ROBOT, str(bridge.config.domain_id)], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, env=env)
     assert proc.stdout.readline().strip() == "tracking"
+    assert wait_until(lambda: bridge.mode == "command", 2.0)
     return proc
 
 
 def test_robot_killed_mid_run_bridge_damps(domain_id):
     with SimBridge(BridgeConfig(domain_id=domain_id, gantry=True, record=True)) as bridge:
-        proc = _start_robot(domain_id)
+        proc = _start_robot(bridge)
         try:
-            assert wait_until(lambda: bridge.mode == "command", 2.0)
             time.sleep(0.5)
             proc.kill()  # SIGKILL: no handler runs, no last command
             proc.wait(timeout=5)
@@ -70,9 +72,8 @@ def test_robot_killed_mid_run_bridge_damps(domain_id):
 
 def test_ctrl_c_sends_damping(domain_id):
     with SimBridge(BridgeConfig(domain_id=domain_id, gantry=True, record=True)) as bridge:
-        proc = _start_robot(domain_id)
+        proc = _start_robot(bridge)
         try:
-            assert wait_until(lambda: bridge.mode == "command", 2.0)
             time.sleep(0.3)
             proc.send_signal(signal.SIGINT)
             out, _ = proc.communicate(timeout=10)
