@@ -29,7 +29,7 @@ pytestmark = pytest.mark.slow
 def _robot(domain_id: int, **kw) -> UnitreeBackend:
     # Looser watchdogs than the robot's defaults (0.1 s) where a test does not exercise them: a shared 2-core CI
     # machine can stall a Python thread for 100 ms.
-    kw = {"targets_timeout_s": 0.3, "state_timeout_s": 0.15, **kw}
+    kw = {"targets_timeout_s": 0.3, "state_timeout_s": 0.3, **kw}
     return UnitreeBackend(UnitreeBackendConfig(interface="lo", dds_domain_id=domain_id, **kw))
 
 
