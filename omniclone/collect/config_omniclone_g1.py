@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from lerobot.robots.config import RobotConfig
 
 from omniclone.embodiment.timing import CAMERA_HZ
+from omniclone.unitree.config import UnitreeBackendConfig
 
 ROBOT_TYPE = "omniclone_g1"
 
@@ -14,8 +15,11 @@ ROBOT_TYPE = "omniclone_g1"
 @RobotConfig.register_subclass(ROBOT_TYPE)
 @dataclass
 class OmniCloneG1Config(RobotConfig):
-    # Where the robot is: "sim" (MuJoCo, embedded default); "unitree" once its back-end is installed.
+    # Where the robot is: "sim" (MuJoCo, embedded default) or "unitree" (a real G1 over DDS, or
+    # `omniclone sim-bridge` on the loopback interface).
     backend: str = "sim"
+    # The unitree back-end's settings (--robot.unitree.interface=eth0, --robot.unitree.startup_s=3, ...).
+    unitree: UnitreeBackendConfig = field(default_factory=UnitreeBackendConfig)
     # Low-level controller: "auto" (the shipped tracker when installed, else joint_replay),
     # "tracker", "joint_replay" (reference joints as PD targets, no balance) or "hold".
     controller: str = "auto"

@@ -20,7 +20,18 @@ class OmniCloneTeleopConfig(TeleoperatorConfig):
     motion: str = DEFAULT_MOTION
     loop: bool = True
     speed: float = 1.0
+    # source=udp: where to listen for `omniclone teleop send`, the pre-shared key (required off loopback;
+    # also read from $OMNICLONE_TELEOP_KEY), the FIFO depth, and the seconds without a packet after which
+    # the robot is sent the standing pose.
+    listen: str = "127.0.0.1:9870"
+    key_file: str | None = None
+    buffer: int = 2
+    stale_timeout_s: float = 0.5
 
     def __post_init__(self) -> None:
         if not self.speed > 0:
             raise ValueError(f"teleop.speed must be positive, got {self.speed}")
+        if self.buffer < 1:
+            raise ValueError(f"teleop.buffer must be at least 1 frame, got {self.buffer}")
+        if not self.stale_timeout_s > 0:
+            raise ValueError(f"teleop.stale_timeout_s must be positive, got {self.stale_timeout_s}")

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from lerobot.robots.robot import Robot
 
-from omniclone.collect import durable, sim_backend  # noqa: F401  (sim_backend registers back-end "sim")
+from omniclone.collect import durable, sim_backend, unitree_backend  # noqa: F401  (they register back-ends "sim", "unitree")
 from omniclone.collect.backend import make_backend
 from omniclone.collect.commands import CommandBuffer, HoldPolicy
 from omniclone.collect.config_omniclone_g1 import ROBOT_TYPE, OmniCloneG1Config

@@ -15,6 +15,7 @@ from lerobot.teleoperators.teleoperator import Teleoperator
 
 from omniclone import rotations as rot
 from omniclone.collect.config_omniclone_teleop import TELEOP_TYPE, OmniCloneTeleopConfig
+from omniclone.collect import udp_source  # noqa: F401  (registers frame source "udp")
 from omniclone.collect.frame_sources import FrameSource, make_frame_source
 from omniclone.collect.layout import ACTION_NAMES, Command
 from omniclone.embodiment import head as H

@@ -53,9 +53,44 @@ def test_teleop_actions_are_valid_robot_commands(tmp_path):
 def test_frame_source_errors_are_clear(tmp_path):
     with pytest.raises(FrameSourceError, match="no such file"):
         make_frame_source(OmniCloneTeleopConfig(motion=str(tmp_path / "missing.npz")))
-    with pytest.raises(FrameSourceError, match="teleop receiver"):
-        make_frame_source(OmniCloneTeleopConfig(source="udp"))
+    with pytest.raises(FrameSourceError, match="requires authenticated packets but no key"):
+        make_frame_source(OmniCloneTeleopConfig(source="udp", listen="0.0.0.0:0"))
+    with pytest.raises(FrameSourceError, match="teleop.listen"):
+        make_frame_source(OmniCloneTeleopConfig(source="udp", listen="nonsense"))
     with pytest.raises(FrameSourceError, match="must be one of"):
         make_frame_source(OmniCloneTeleopConfig(source="carrier-pigeon"))
     with pytest.raises(ValueError, match="speed"):
         OmniCloneTeleopConfig(speed=0)
+
+
+def test_udp_source_delivers_sent_frames_and_stands_when_the_stream_stops():
+    import time
+
+    from omniclone.embodiment import DEFAULT_JOINT_POS
+    from omniclone.teleop.sender import Sender
+    from tests.helpers import swaying_clip
+
+    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(source="udp", listen="127.0.0.1:0", stale_timeout_s=0.3))
+    teleop.connect()
+    try:
+        port = teleop.source.receiver.address[1]
+        with pytest.raises(TimeoutError, match="has not delivered a frame"):
+            teleop.get_action()
+        clip = swaying_clip(seconds=1.0)
+        sender = Sender(("127.0.0.1", port))
+        from omniclone.teleop.clock import monotonic_ns
+
+        for k in range(25):
+            sender.send(clip.frame(k), monotonic_ns())
+            time.sleep(0.02)
+        time.sleep(0.06)  # the FIFO's deliberate two-frame delay
+        command = parse_action(teleop.get_action())
+        np.testing.assert_allclose(command.joint_pos, clip.joint_pos[24], atol=1e-5)  # float32 on the wire
+        assert teleop.source.receiver.counters.accepted == 25
+        time.sleep(0.4)  # past the stale timeout: the operator is gone
+        command = parse_action(teleop.get_action())
+        np.testing.assert_allclose(command.joint_pos, DEFAULT_JOINT_POS)
+        assert teleop.source.stale_ticks >= 1
+        sender.close()
+    finally:
+        teleop.disconnect()
