@@ -23,8 +23,26 @@ def register(subparsers) -> None:
     parser.add_argument("--up", help="up axis of the input (+y, +z, ...; default: detected from the body)")
     parser.add_argument("--calibration-frame", type=int, default=0, help="frame of the input the operator stands in for calibration (default 0)")
     parser.add_argument("--no-calibration", action="store_true", help="use human metres unscaled (for comparison only)")
+    parser.add_argument("--max-joint-speed", type=_speed, metavar="RAD_PER_S",
+                        help="fastest any joint may move (rad/s); faster human motion is followed at this speed and caught up "
+                        "afterwards; 'none' leaves only the motors' own limits (default: RetargetConfig.max_joint_speed, printed at the start)")
     parser.add_argument("--render", metavar="OUT.mp4", help="also render the retargeted clip to a video")
     parser.set_defaults(handler=_retarget)
+
+
+_NO_BOUND = "none"
+
+
+def _speed(value: str) -> float | str:
+    if value.strip().lower() in (_NO_BOUND, "off"):
+        return _NO_BOUND
+    try:
+        speed = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a speed in rad/s or 'none', got {value!r}") from None
+    if not speed > 0 or speed == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive finite speed in rad/s or 'none', got {value!r}")
+    return speed
 
 
 def _units(value: str):
@@ -36,16 +54,20 @@ def _units(value: str):
 
 def _retarget(args: argparse.Namespace) -> int:
     import warnings
+    from dataclasses import replace
 
     from tqdm import tqdm
 
     from omniclone.cli import CommandError
     from omniclone.motion import MotionFormatError, save_motion
     from omniclone.motion.validate import MotionWarning
-    from omniclone.retarget import RetargetInputError, load_human_motion, motion_quality, retarget
+    from omniclone.retarget import OFFLINE_CONFIG, RetargetInputError, load_human_motion, motion_quality, retarget
 
     if not args.fps > 0:
         raise CommandError(f"--fps must be positive, got {args.fps}")
+    config = OFFLINE_CONFIG
+    if args.max_joint_speed is not None:
+        config = replace(OFFLINE_CONFIG, max_joint_speed=None if args.max_joint_speed == _NO_BOUND else args.max_joint_speed)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", MotionWarning)
         try:
@@ -56,6 +78,8 @@ def _retarget(args: argparse.Namespace) -> int:
         print(f"warning: {w.message}")
     print(f"{args.input}: {human.skeleton.name} skeleton, {human.num_frames} frames at {human.fps:g} fps, "
           f"units {human.meta.get('units')}, operator about {human.standing_height(args.calibration_frame if args.calibration_frame < human.num_frames else 0):.2f} m")
+    speed = config.max_joint_speed
+    print(f"joint speed bound: {'motor limits only' if speed is None else f'{speed:g} rad/s'}")
     bar = tqdm(unit="frame", desc="retarget")
 
     def progress(done: int, total: int) -> None:
@@ -63,7 +87,8 @@ def _retarget(args: argparse.Namespace) -> int:
         bar.update(done - bar.n)
 
     try:
-        result = retarget(human, fps=args.fps, calibrate_on=None if args.no_calibration else args.calibration_frame, progress=progress)
+        result = retarget(human, fps=args.fps, calibrate_on=None if args.no_calibration else args.calibration_frame,
+                          config=config, progress=progress)
     except (RetargetInputError, ValueError) as exc:
         raise CommandError(str(exc)) from exc
     finally:

@@ -51,6 +51,7 @@ class IKConfig:
     posture_weight: float = 1e-4  # pulls unconstrained joints towards the posture (default pose unless given)
     limit_margin: float = 0.0  # rad kept clear of each joint limit
     velocity_limit_scale: float = 1.0  # x the motors' velocity limits; None-like inf disables
+    max_joint_speed: float = float("inf")  # rad/s every joint is held to as well (below the motors' limits where lower)
     root_step_limit: float = 0.5  # m / rad per iteration, guards the root against wild first steps
     max_position_error: float = 0.15  # m; larger errors are shortened so Gauss-Newton steps stay in the linear range
     max_orientation_error: float = 0.5  # rad, likewise
@@ -71,7 +72,7 @@ class G1IK:
         lim = joint_limits()
         self._lower = lim.lower + config.limit_margin
         self._upper = lim.upper - config.limit_margin
-        self._vel = VELOCITY_LIMIT * config.velocity_limit_scale
+        self._vel = np.minimum(VELOCITY_LIMIT * config.velocity_limit_scale, config.max_joint_speed)
         self._vidx = self.kin.velocity_indices  # Pinocchio v index of each SDK joint
         self._nv = self.model.nv
 

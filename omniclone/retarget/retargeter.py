@@ -24,7 +24,7 @@ from omniclone.retarget.feet import ContactThresholds, lowest_sole_points
 from omniclone.retarget.human import HumanFrame, HumanMotion
 from omniclone.retarget.ik import FrameTask, G1IK, IKConfig, IKState
 from omniclone.retarget.skeleton import KP, NUM_KEYPOINTS, REQUIRED_KEYPOINTS, HumanSkeleton, get_skeleton
-from omniclone.retarget.targets import Targets, TargetBuilder
+from omniclone.retarget.targets import FootConfig, Targets, TargetBuilder
 
 _FEET_IDX = np.array([BODY_INDEX[f] for f in FEET])
 _BODIES = list(BODY_NAMES)
@@ -47,16 +47,32 @@ class TaskWeights:
     wrist: float = 1.0
 
 
+# rad/s, every joint. Faster human motion (punches, hop push-offs: 10-27 rad/s at elbows and ankles) is
+# followed at this speed and caught up as soon as the human slows. Why this value:
+# - the retargeting issue's bound for a smooth reference, < 0.3 rad between 30 Hz frames (9 rad/s),
+#   less a margin for the 30 Hz resampling;
+# - what trackers learn from: in Unitree's LAFAN1-G1 retargets (26 clips, 30 Hz) 99.6 % of joint-frames
+#   move slower than 8.5 rad/s (p99 6.5, p99.9 11);
+# - what the G1 follows: a position-only PD with mjlab's gains (kd = 2 zeta armature omega) spends kd * v
+#   of torque on damping alone; at 8.5 rad/s that is 25-39 % of the effort limit of the hip, knee, waist,
+#   ankle and arm motors, and 8.5 rad/s is 23-43 % of their no-load speeds (20-37 rad/s). (The 4010
+#   wrist pitch/yaw motors, 5 N m against kd 1.07, top out at 4.7 rad/s under these gains whatever the
+#   reference does.)
+DEFAULT_MAX_JOINT_SPEED = 8.5
+
+
 @dataclass(frozen=True)
 class RetargetConfig:
     iterations: int = 2  # IK iterations per frame, warm started from the previous frame
     first_frame_iterations: int = 40  # the first frame starts from the default pose
-    velocity_limits: bool = True  # the motors' velocity limits bound each frame's joint change
+    velocity_limits: bool = True  # the motors' velocity limits (and max_joint_speed) bound each frame's joint change
+    max_joint_speed: float | None = DEFAULT_MAX_JOINT_SPEED  # rad/s, every joint; None: the motors' limits only
     posture_weight: float = 3e-3  # pull of free joints (wrists, arm twist at a straight elbow) to the default pose
     smoothness_weight: float = 1e-2  # pull of every joint towards its previous-frame angle (no sudden branch switches)
     pelvis_tilt_share: float = 0.5  # part of the trunk's tilt the pelvis takes (the waist takes the rest)
     weights: TaskWeights = field(default_factory=TaskWeights)
     contact: ContactThresholds = field(default_factory=ContactThresholds)
+    feet: FootConfig = field(default_factory=FootConfig)
 
 
 OFFLINE_CONFIG = RetargetConfig(iterations=6)
@@ -98,7 +114,10 @@ class StreamingRetargeter:
             self._bind(tuple(joint_names))
         self.calibration = calibration if calibrate else Calibration.identity()
         self._given_calibration = self.calibration
-        self._ik = G1IK(IKConfig(posture_weight=config.posture_weight))
+        speed = float("inf") if config.max_joint_speed is None else float(config.max_joint_speed)
+        if not speed > 0:
+            raise ValueError(f"max_joint_speed must be positive (rad/s) or None, got {config.max_joint_speed}")
+        self._ik = G1IK(IKConfig(posture_weight=config.posture_weight, max_joint_speed=speed))
         self.stats = RetargetStats()
         self._reset_motion()
 
@@ -184,7 +203,8 @@ class StreamingRetargeter:
                         raise RetargetInputError(str(exc)) from exc
                     self.stats.dropped += 1
                     return self._last
-            self._builder = TargetBuilder(self.calibration, pelvis_tilt_share=self.config.pelvis_tilt_share, contact=self.config.contact)
+            self._builder = TargetBuilder(self.calibration, pelvis_tilt_share=self.config.pelvis_tilt_share,
+                                          contact=self.config.contact, feet=self.config.feet)
         dt = None if self._last_time is None else timestamp - self._last_time
         targets = self._builder.build(k, dt)
         state, body_pos, body_quat = self._on_floor(self._solve(targets, dt), targets)
@@ -343,6 +363,7 @@ def retarget(
         "calibration": cal.summary(),
         "calibrated": calibration is not None,
         "skipped_reference_frames": skipped,
+        "max_joint_speed": config.max_joint_speed if config.velocity_limits else None,
     }
     clip = MotionClip(fps=fps, root_pos=root_pos, root_quat=root_quat, joint_pos=joint_pos, name=motion.name,
                       source=f"retargeted:{motion.source}", meta=meta)

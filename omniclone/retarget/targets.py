@@ -48,10 +48,9 @@ def _yaw_pitch(yaw: float, pitch: float) -> np.ndarray:
     return np.array([[cy * cp, -sy, cy * sp], [sy * cp, cy, sy * sp], [-sp, 0.0, cp]])
 
 
-def _blend_angle(a: float, b: float, t: float) -> float:
-    """Angle a turned towards b by fraction t along the shorter way."""
-    d = (b - a + np.pi) % (2 * np.pi) - np.pi
-    return a + t * d
+def _wrap(angle: float) -> float:
+    """The angle in [-pi, pi)."""
+    return (angle + np.pi) % (2 * np.pi) - np.pi
 
 
 def sole_depth(R_foot: np.ndarray) -> float:
@@ -60,8 +59,36 @@ def sole_depth(R_foot: np.ndarray) -> float:
     return float(-(sole.centres @ R_foot[2]).min() + sole.radius)
 
 
+def roll_offset(R_foot: np.ndarray) -> np.ndarray:
+    """Horizontal shift (2,) of the lowest sole point when a foot of heading R_foot's takes orientation R_foot
+    instead of lying flat: what the ankle must move by so a foot rolling on its toe or heel keeps that point still."""
+    sole = sole_geometry()
+    lowest = sole.centres[int(np.argmin(sole.centres @ R_foot[2]))]
+    yaw = np.arctan2(R_foot[1, 0], R_foot[0, 0])
+    c, s = np.cos(yaw), np.sin(yaw)
+    flat = np.array([c * lowest[0] - s * lowest[1], s * lowest[0] + c * lowest[1]])
+    return (R_foot @ lowest)[:2] - flat
+
+
+@dataclass(frozen=True)
+class FootConfig:
+    """How robot foot targets follow the human's through contact (times in s, angles in rad, rates in rad/s)."""
+
+    swing_clearance: float = 0.03  # m a lifted robot foot keeps at least above the floor
+    contact_ramp_time: float = 0.08  # a contact weight takes at least this long to go from 0 to 1
+    release_time: float = 0.15  # time constant over which a lifted foot's position and heading offsets fade
+    flat_pitch: float = 0.15  # human foot pitch a planted robot foot ignores (it stays flat within this band)
+    catch_up_rate: float = 2.5  # a lifted foot's heading offset fades at most this fast
+
+
 class TargetBuilder:
-    """Scaled, floor-consistent G1 targets from human key points, one frame after another."""
+    """Scaled, floor-consistent G1 targets from human key points, one frame after another.
+
+    Foot contact only moves weights and offsets, never a target outright: a planted foot keeps its
+    contact point and heading through offsets that fade once it lifts (`release_time`), and its
+    pitch follows the human's beyond a small flat band, rolling about the sole's toe or heel, so
+    touch-down and lift-off leave nothing to catch up on.
+    """
 
     def __init__(
         self,
@@ -69,23 +96,76 @@ class TargetBuilder:
         *,
         pelvis_tilt_share: float = 0.5,
         contact: ContactThresholds = ContactThresholds(),
-        swing_clearance: float = 0.03,
-        release_time: float = 0.15,
-        contact_ramp_time: float = 0.08,
+        feet: FootConfig = FootConfig(),
     ):
         self.cal = calibration
         self.g1 = g1_proportions()
         self.tilt_share = pelvis_tilt_share
         self.thresholds = contact
-        self.swing_clearance = swing_clearance  # m a lifted robot foot keeps at least above the floor
-        self.release_time = release_time  # s over which a released foot's lock offset fades
-        self.contact_ramp_time = contact_ramp_time  # s a contact weight takes at least to go from 0 to 1
+        self.feet = feet
         self._contact: np.ndarray | None = None
         self.drift = np.zeros(2)
-        self.foot_lock = np.zeros((2, 2))  # per-foot offsets that hold each planted foot when both are down
-        self._foot_yaw: np.ndarray | None = None  # (2,) the feet's heading targets, held while planted
-        self._prev_human_feet: np.ndarray | None = None  # (2, 3)
-        self._prev_free_feet: np.ndarray | None = None  # (2, 2) scaled ankle xy before drift
+        self.foot_lock = np.zeros((2, 2))  # per-foot offsets that hold each planted foot's contact point
+        self.yaw_lock = np.zeros(2)  # per-foot heading offsets that keep a planted foot from turning
+        self._prev_human_yaw: np.ndarray | None = None  # (2,)
+        self._prev_human_feet: np.ndarray | None = None  # (2, 2, 3) ankle and toe of each foot
+        self._prev_free_feet: np.ndarray | None = None  # (2, 2) scaled contact points xy before drift
+
+    def _contact_weights(self, feet: np.ndarray, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
+        """Contact weight of each foot and its clearance (m, human), from ankle and toe points (2, 2, 3).
+
+        A foot is planted when its ankle or its toe is low and slow, so rolling onto the toes or
+        onto the heel keeps it planted; the weight changes by at most dt / contact_ramp_time a frame.
+        """
+        cal = self.cal
+        clearance = feet[..., 2] - np.array([cal.ankle_height, cal.toe_height])  # (2 feet, ankle/toe)
+        if self._prev_human_feet is None or not dt:
+            speed = np.zeros((2, 2))
+        else:
+            speed = np.linalg.norm(feet[..., :2] - self._prev_human_feet[..., :2], axis=-1) / dt
+        self._prev_human_feet = feet
+        # judged at the robot's scale, so operators of any size plant their feet at the same moments
+        w = contact_weight(cal.leg_scale * clearance, cal.leg_scale * speed, self.thresholds)
+        contact = np.nanmax(np.where(np.isfinite(w), w, -np.inf), axis=1).clip(0.0, 1.0)
+        if self._contact is not None and dt:
+            step = dt / self.feet.contact_ramp_time
+            contact = np.clip(contact, self._contact - step, self._contact + step)
+        self._contact = contact
+        return contact, np.nanmin(clearance, axis=1)
+
+    def _foot_orientations(self, p: dict[str, np.ndarray], heading: float, contact: np.ndarray, dt: float | None) -> list[np.ndarray]:
+        """Each foot's target orientation: the human foot's heading and pitch, held and flattened while planted."""
+        cfg = self.feet
+        dt = dt or 0.0
+        fade = min(1.0, dt / cfg.release_time)
+        human_yaw = np.empty(2)
+        out = []
+        for f, s in enumerate(SIDES):
+            toe_vec = p[f"{s}_toe"] - p[f"{s}_ankle"]
+            yaw, pitch = heading, 0.0
+            if np.all(np.isfinite(toe_vec)):
+                flat = float(np.hypot(toe_vec[0], toe_vec[1]))
+                # a foot pointing steeply down has no reliable heading of its own: lean on the pelvis's,
+                # blending directions as vectors so a toe spinning about the vertical cannot flip the result
+                trust = float(np.clip((flat / max(float(np.linalg.norm(toe_vec)), 1e-9) - 0.35) / 0.4, 0.0, 1.0))
+                if trust > 0:
+                    trust = trust * trust * (3.0 - 2.0 * trust)
+                    d = trust * toe_vec[:2] / flat + (1.0 - trust) * np.array([np.cos(heading), np.sin(heading)])
+                    yaw = float(np.arctan2(d[1], d[0]))
+                pitch = -(float(np.arctan2(toe_vec[2], flat)) - self.cal.toe_pitch[f])
+            human_yaw[f] = yaw
+            c = float(contact[f])
+            if self._prev_human_yaw is not None:
+                # a planted foot holds its heading against the human's turn (turning it would slide the sole);
+                # a lifted one turns back to the human's, never faster than catch_up_rate
+                lock = float(self.yaw_lock[f]) - c * _wrap(yaw - float(self._prev_human_yaw[f]))
+                relax = (1.0 - c) * fade * lock
+                self.yaw_lock[f] = lock - float(np.clip(relax, -cfg.catch_up_rate * dt, cfg.catch_up_rate * dt))
+            # within the flat band a planted foot stays flat; beyond it, it rolls onto its toe or heel
+            pitch -= c * float(np.clip(pitch, -cfg.flat_pitch, cfg.flat_pitch))
+            out.append(_yaw_pitch(yaw + float(self.yaw_lock[f]), pitch))
+        self._prev_human_yaw = human_yaw
+        return out
 
     def build(self, k: np.ndarray, dt: float | None) -> Targets:
         """Targets for key points `k` (K, 3), `dt` seconds after the previous frame (None for the first)."""
@@ -96,36 +176,8 @@ class TargetBuilder:
         anchor[2] = g1.ankle_height + cal.leg_scale * (mid_hip[2] - cal.ankle_height)
         p = scale_keypoints(k, cal, anchor)
 
-        # foot contact of the human
-        feet = np.stack([k[KP["left_ankle"]], k[KP["right_ankle"]]])
-        toes = np.stack([k[KP["left_toe"]], k[KP["right_toe"]]])
-        clearance = feet[:, 2] - cal.ankle_height
-        if np.isfinite(cal.toe_height):
-            clearance = np.fmin(clearance, toes[:, 2] - cal.toe_height)
-        if self._prev_human_feet is None or not dt:
-            speed = np.zeros(2)
-        else:
-            speed = np.linalg.norm(feet[:, :2] - self._prev_human_feet[:, :2], axis=1) / dt
-        self._prev_human_feet = feet
-        # judged at the robot's scale, so operators of any size plant their feet at the same moments
-        contact = contact_weight(cal.leg_scale * clearance, cal.leg_scale * speed, self.thresholds)
-        if self._contact is not None and dt:
-            step = dt / self.contact_ramp_time
-            contact = np.clip(contact, self._contact - step, self._contact + step)
-        self._contact = contact
-
-        # planted feet stay put: the whole body shifts by what the planted feet's targets would slide
-        free = np.stack([p["left_ankle"][:2], p["right_ankle"][:2]])
-        if self._prev_free_feet is not None:
-            slide = free - self._prev_free_feet
-            total = float(contact.sum())
-            step = -(contact[:, None] * slide).sum(axis=0) / max(total, 1.0) if total > 0 else np.zeros(2)
-            self.drift += step
-            # what the common shift leaves of each planted foot's slide is held per foot, and fades once lifted
-            fade = min(1.0, (dt or 0.0) / self.release_time)
-            self.foot_lock += -contact[:, None] * (slide + step) - ((1.0 - contact) * fade)[:, None] * self.foot_lock
-        self._prev_free_feet = free
-        shift = np.array([self.drift[0], self.drift[1], 0.0])
+        feet = np.stack([[k[KP[f"{s}_ankle"]], k[KP[f"{s}_toe"]]] for s in SIDES])
+        contact, clearance = self._contact_weights(feet, dt)
 
         pos: dict[str, np.ndarray] = {}
         ori: dict[str, np.ndarray] = {}
@@ -134,34 +186,34 @@ class TargetBuilder:
         R_pelvis = frame_from_y_and_z(lateral, (1.0 - self.tilt_share) * _Z + self.tilt_share * trunk)
         R_torso = frame_from_y_and_z(p["left_shoulder"] - p["right_shoulder"], trunk)
         heading = float(np.arctan2(R_pelvis[1, 0], R_pelvis[0, 0]))
+        R_feet = self._foot_orientations(p, heading, contact, dt)
+
+        # planted feet stay put: the whole body shifts by what the planted feet's contact points would slide
+        ankles = np.stack([p[f"{s}_ankle"][:2] for s in SIDES])
+        free = ankles + np.stack([roll_offset(R) for R in R_feet])
+        if self._prev_free_feet is not None:
+            slide = free - self._prev_free_feet
+            total = float(contact.sum())
+            step = -(contact[:, None] * slide).sum(axis=0) / max(total, 1.0) if total > 0 else np.zeros(2)
+            self.drift += step
+            # what the common shift leaves of each planted foot's slide is held per foot, and fades once lifted
+            fade = min(1.0, (dt or 0.0) / self.feet.release_time)
+            self.foot_lock += -contact[:, None] * (slide + step) - ((1.0 - contact) * fade)[:, None] * self.foot_lock
+        self._prev_free_feet = free
+        shift = np.array([self.drift[0], self.drift[1], 0.0])
+
         ori["pelvis"] = R_pelvis
         ori["torso_link"] = R_torso
         pos["pelvis"] = anchor + shift + R_pelvis @ g1.pelvis_offset
         for name, link in (("knee", "knee_link"), ("shoulder", "shoulder_roll_link"), ("elbow", "elbow_link"), ("wrist", "wrist_yaw_link")):
             for s in SIDES:
                 pos[f"{s}_{link}"] = p[f"{s}_{name}"] + shift
-        foot_yaw = np.empty(2)
         for f, s in enumerate(SIDES):
-            toe_vec = p[f"{s}_toe"] - p[f"{s}_ankle"]
-            yaw, pitch = heading, 0.0
-            if np.all(np.isfinite(toe_vec)):
-                flat = float(np.hypot(toe_vec[0], toe_vec[1]))
-                # a foot pointing steeply down has no reliable heading of its own: lean on the pelvis's
-                trust = float(np.clip((flat / max(float(np.linalg.norm(toe_vec)), 1e-9) - 0.3) / 0.4, 0.0, 1.0))
-                if trust > 0:
-                    yaw = _blend_angle(heading, float(np.arctan2(toe_vec[1], toe_vec[0])), trust)
-                elevation = float(np.arctan2(toe_vec[2], flat))
-                pitch = -(elevation - cal.toe_pitch[f]) * (1.0 - contact[f])
-            if self._foot_yaw is not None:  # a planted foot does not turn
-                yaw = _blend_angle(float(self._foot_yaw[f]), yaw, 1.0 - float(contact[f]))
-            foot_yaw[f] = yaw
-            R_foot = _yaw_pitch(yaw, pitch)
-            ori[f"{s}_ankle_roll_link"] = R_foot
+            ori[f"{s}_ankle_roll_link"] = R_feet[f]
             ankle = p[f"{s}_ankle"] + shift
             ankle[:2] += self.foot_lock[f]
             lift = max(0.0, float(clearance[f])) if np.isfinite(clearance[f]) else 0.0
             # the ankle height that puts this foot's lowest sole point on the floor, then the human's lift
-            ankle[2] = sole_depth(R_foot) + max(cal.leg_scale * lift, self.swing_clearance) * (1.0 - contact[f])
+            ankle[2] = sole_depth(R_feet[f]) + max(cal.leg_scale * lift, self.feet.swing_clearance) * (1.0 - contact[f])
             pos[f"{s}_ankle_roll_link"] = ankle
-        self._foot_yaw = foot_yaw
         return Targets(pos, ori, contact, heading)

@@ -1,5 +1,6 @@
 """Retargeting real mocap onto the G1: valid motions, subject-agnostic scaling, streaming equals offline."""
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -7,7 +8,8 @@ import pytest
 
 from omniclone.embodiment import TRACKED_BODY_INDICES, joint_limits
 from omniclone.motion import load_motion
-from omniclone.retarget import StreamingRetargeter, load_human_motion, motion_quality, retarget
+from omniclone.retarget import OFFLINE_CONFIG, StreamingRetargeter, calibrate, load_human_motion, motion_quality, retarget
+from omniclone.retarget.retargeter import DEFAULT_MAX_JOINT_SPEED
 from omniclone.retarget.bvh import Bvh, read_bvh
 
 from .operators import operator
@@ -40,7 +42,7 @@ def test_cmu_clips_retarget_to_valid_g1_motions(cmu_results, name):
     assert q.lowest_foot_point > -0.01  # no sole more than 1 cm below the floor
     assert q.stance_foot_speed < 0.05  # planted feet do not slide
     assert q.stance_fraction > 0.1  # and feet are on the floor (01_03 climbs onto obstacles much of the time)
-    assert q.largest_joint_step < 0.5, q  # no branch switch (the human's own elbows move up to 0.4-0.8 rad per 30 Hz frame)
+    assert q.largest_joint_step < 0.3, q  # no jumps: the joint speed bound holds even where the human is faster
     # the pelvis height follows the scaled human's: standing at the start ~0.79 m (the G1's own), never buried
     assert 0.72 < clip.root_pos[0, 2] < 0.82 and clip.root_pos[:, 2].min() > 0.3
 
@@ -144,12 +146,48 @@ def test_retarget_command_writes_a_motion_clip(tmp_path, shared_data):
     clip = load_motion(out)
     assert clip.fps == 50 and clip.num_frames == 150
     assert clip.meta["skeleton"] == "canonical" and clip.meta["calibrated"]
+    assert clip.meta["max_joint_speed"] == DEFAULT_MAX_JOINT_SPEED
+    assert main(["retarget", str(tmp_path / "joints.npz"), "--out", str(out), "--max-joint-speed", "2.5"]) == 0
+    slow = load_motion(out)
+    assert slow.meta["max_joint_speed"] == 2.5 and np.abs(np.diff(slow.joint_pos, axis=0)).max() * 50 <= 2.5 * (1 + 1e-9)
     assert main(["retarget", str(tmp_path / "missing.bvh"), "--out", str(out)]) == 2
+    for bad in ("fast", "0", "-1"):
+        with pytest.raises(SystemExit):
+            main(["retarget", str(tmp_path / "joints.npz"), "--out", str(out), "--max-joint-speed", bad])
 
 
 def test_boxing_bvh_retargets_with_its_extra_frame(shared_data):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        human = load_human_motion(shared_data / "bvh" / "Boxing_Toes.bvh")[:300]
+    human = _boxing(shared_data)[:300]
     q = motion_quality(retarget(human).clip)
     assert q.joints_outside_limits == 0 and q.lowest_foot_point > -0.01 and q.stance_foot_speed < 0.05
+
+
+def _boxing(shared_data):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load_human_motion(shared_data / "bvh" / "Boxing_Toes.bvh")
+
+
+@pytest.mark.slow
+def test_joint_speed_bound_holds_through_the_punches(shared_data):
+    """Boxing 4.8-6.8 s: the human's elbows move up to ~0.9 rad per 30 Hz frame. With the bound every joint stays
+    within it and the robot still reaches the punches (wrist error close to the unbounded one); without it the
+    robot follows the human's speed."""
+    human = _boxing(shared_data)
+    cal = calibrate(human.keypoints()[0])
+    punches = human[480:680]
+    bounded = retarget(punches, calibration=cal)
+    free = retarget(punches, calibration=cal, config=dataclasses.replace(OFFLINE_CONFIG, max_joint_speed=None))
+    speed = np.abs(np.diff(bounded.clip.joint_pos, axis=0)) * bounded.clip.fps
+    assert speed.max() <= DEFAULT_MAX_JOINT_SPEED * (1 + 1e-9)
+    assert motion_quality(bounded.clip).largest_joint_step < 0.3
+    assert np.abs(np.diff(free.clip.joint_pos, axis=0)).max() * free.clip.fps > 2.0 * DEFAULT_MAX_JOINT_SPEED
+    wrists = [f"{s}_wrist_yaw_link" for s in ("left", "right")]
+    err_b, err_f = bounded.end_effector_error(), free.end_effector_error()
+    for link in wrists:
+        assert err_b[link]["mean"] < err_f[link]["mean"] + 0.01, (link, err_b[link], err_f[link])
+    # a slower bound is held as well (the configuration reaches the IK)
+    slow = retarget(punches[:60], calibration=cal, config=dataclasses.replace(OFFLINE_CONFIG, max_joint_speed=3.0))
+    assert np.abs(np.diff(slow.clip.joint_pos, axis=0)).max() * slow.clip.fps <= 3.0 * (1 + 1e-9)
+    with pytest.raises(ValueError, match="max_joint_speed"):
+        StreamingRetargeter(human.joint_names, config=dataclasses.replace(OFFLINE_CONFIG, max_joint_speed=0.0))
