@@ -2,6 +2,14 @@
 
 Goals (retargeting issue): >= 500 frames/s; p99 latency <= 2 ms. Input: CMU 01_01 (../shared/data/bvh),
 pushed frame by frame at 50 Hz as a live body tracker would deliver it, after the calibration frame.
+
+The machine this runs on is shared: other processes take the core away (wall clock) and slow the
+thread down while it runs (caches, a hyperthread sibling: CPU time too). So the process is pinned
+to one CPU and the same stream is retargeted several times; each run does identical work, so
+interference only ever adds time. Three views are reported, each with its verdict:
+- each run's own figures, from the best run (what one pass measured, interference included);
+- per frame, the fastest of the runs: the cost of the computation itself on an undisturbed core;
+- the median run, to show how much the machine's load moved the figures.
 """
 
 import os
@@ -20,6 +28,25 @@ from omniclone.retarget import StreamingRetargeter, load_human_motion  # noqa: E
 
 FPS_GOAL = 500.0
 P99_GOAL_MS = 2.0
+RUNS = 7
+
+
+def one_run(human) -> tuple[np.ndarray, np.ndarray]:
+    """Per-frame CPU time and wall-clock time (s) of one streaming pass after the calibration frame."""
+    live = StreamingRetargeter(human.joint_names, skeleton=human.skeleton)
+    live.push(human.positions[0], 0.0)  # calibration + first solve from the default pose
+    n = human.num_frames - 1
+    cpu, wall = np.empty(n), np.empty(n)
+    for i in range(1, human.num_frames):
+        t, c = time.perf_counter(), time.thread_time()
+        live.push(human.positions[i], i / 50.0)
+        cpu[i - 1], wall[i - 1] = time.thread_time() - c, time.perf_counter() - t
+    return cpu, wall
+
+
+def figures(per_frame_s: np.ndarray) -> dict[str, float]:
+    ms = per_frame_s * 1e3
+    return {"fps": len(ms) / per_frame_s.sum(), "p50": float(np.percentile(ms, 50)), "p99": float(np.percentile(ms, 99)), "max": float(ms.max())}
 
 
 def main() -> None:
@@ -31,40 +58,51 @@ def main() -> None:
         warnings.simplefilter("ignore")
         human = load_human_motion(data / "bvh" / "01_01.bvh")
     human = human[human.leading_reference_frames():].resample(50.0)
-    runs = []
-    load = os.getloadavg()[0]
-    for _ in range(3):
-        live = StreamingRetargeter(human.joint_names, skeleton=human.skeleton)
-        live.push(human.positions[0], 0.0)  # calibration + first solve from the default pose
-        lat = np.empty(human.num_frames - 1)
-        cpu = np.empty(human.num_frames - 1)
-        start, start_cpu = time.perf_counter(), time.thread_time()
-        for i in range(1, human.num_frames):
-            t, c = time.perf_counter(), time.thread_time()
-            live.push(human.positions[i], i / 50.0)
-            lat[i - 1], cpu[i - 1] = time.perf_counter() - t, time.thread_time() - c
-        n = human.num_frames - 1
-        runs.append((n / (time.thread_time() - start_cpu), n / (time.perf_counter() - start), cpu * 1e3, lat * 1e3))
-    load = max(load, os.getloadavg()[0])
-    fps, wall_fps, cpu, lat = max(runs, key=lambda r: r[0])
-    p50, p99, worst = np.percentile(cpu, 50), np.percentile(cpu, 99), cpu.max()
-    w50, w99 = np.percentile(lat, 50), np.percentile(lat, 99)
-    print(f"CPU time: {fps:.0f} frames/s, latency p50 {p50:.3f} ms, p99 {p99:.3f} ms, max {worst:.3f} ms over {len(cpu)} frames; "
-          f"wall clock: {wall_fps:.0f} frames/s, p50 {w50:.3f} ms, p99 {w99:.3f} ms (load average {load:.1f} on {os.cpu_count()} cores)")
+    cpu_id = sorted(os.sched_getaffinity(0))[-1]
+    os.sched_setaffinity(0, {cpu_id})  # one core: no migrations, no second core to borrow
+    load_before = os.getloadavg()[0]
+    one_run(human)  # warm-up: imports, caches, the IK's task layout
+    runs = [one_run(human) for _ in range(RUNS)]
+    load = max(load_before, os.getloadavg()[0])
+    cpu = np.array([c for c, _ in runs])
+    wall = np.array([w for _, w in runs])
+    best = int(np.argmin(cpu.sum(axis=1)))
+    median = int(np.argsort(cpu.sum(axis=1))[RUNS // 2])
+    views = {
+        "best run, CPU time": figures(cpu[best]),
+        "best run, wall clock": figures(wall[best]),
+        "median run, CPU time": figures(cpu[median]),
+        "median run, wall clock": figures(wall[median]),
+        f"fastest of {RUNS} runs per frame, CPU time": figures(cpu.min(axis=0)),
+        f"fastest of {RUNS} runs per frame, wall clock": figures(wall.min(axis=0)),
+    }
+    n = cpu.shape[1]
+    for name, f in views.items():
+        print(f"{name}: {f['fps']:.0f} frames/s, p50 {f['p50']:.3f} ms, p99 {f['p99']:.3f} ms, max {f['max']:.3f} ms")
+    print(f"{n} frames x {RUNS} runs on CPU {cpu_id}; load average {load:.1f} on {os.cpu_count()} cores")
+    rows = [
+        "| view | frames/s (goal >= 500) | p50 | p99 (goal <= 2 ms) | max |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for name, f in views.items():
+        rows.append(f"| {name} | {f['fps']:,.0f} {verdict(f['fps'], FPS_GOAL)} | {f['p50']:.3f} ms "
+                    f"| {f['p99']:.3f} ms {verdict(f['p99'], P99_GOAL_MS, higher_is_better=False)} | {f['max']:.3f} ms |")
     body = "\n".join(
         [
-            f"Input: CMU 01_01.bvh (31-joint rig), {len(lat)} frames at 50 Hz pushed one by one into `StreamingRetargeter` "
-            "(2 IK iterations per frame, warm started, joint and velocity limits, foot contact, floor correction, "
-            "ReferenceFrame with body poses and velocities); best of 3 runs, one thread. Figures are the thread's CPU time "
-            "per frame, which other processes on a shared machine inflate less than the wall clock (they still share caches and cores); wall-clock figures of the same run beside them "
-            f"(load average during the run: {load:.1f} on {os.cpu_count()} cores).",
+            f"Input: CMU 01_01.bvh (31-joint rig), {n} frames at 50 Hz pushed one by one into `StreamingRetargeter` with its "
+            "defaults (2 IK iterations per frame, warm started, joint limits and the 8.5 rad/s joint speed bound, foot contact, "
+            "floor correction, ReferenceFrame with body poses and velocities); one thread, the process pinned to one CPU, "
+            f"{RUNS} identical runs after a warm-up. Load average during the runs: {load:.1f} on {os.cpu_count()} cores (the "
+            "machine is shared).",
             "",
-            "| figure | CPU time | wall clock | goal | verdict (CPU time) |",
-            "|---|---:|---:|---:|---|",
-            f"| frames per second | {fps:,.0f} | {wall_fps:,.0f} | >= {FPS_GOAL:.0f} | {verdict(fps, FPS_GOAL)} |",
-            f"| latency p50 | {p50:.3f} ms | {w50:.3f} ms | | |",
-            f"| latency p99 | {p99:.3f} ms | {w99:.3f} ms | <= {P99_GOAL_MS:.0f} ms | {verdict(p99, P99_GOAL_MS, higher_is_better=False)} |",
-            f"| latency max | {worst:.3f} ms | {lat.max():.3f} ms | | |",
+            *rows,
+            "",
+            "Each run does the same work, so other processes can only add time. 'Best run' and 'median run' are single passes "
+            "as measured, interference included (wall clock also counts time the core was given to other processes). "
+            f"'Fastest of {RUNS} runs per frame' takes each frame's smallest time over the runs: the retargeter's own cost on an "
+            "undisturbed core, frame by frame (its p99 still holds the frames that are costly in themselves, e.g. where joint "
+            "limits or the speed bound make the IK's QP take more passes). On a machine to itself the single-run figures "
+            "approach that line.",
             "",
             "For scale (the issue's figures for the best-known open retargeter on this machine, LAFAN1-skeleton BVH): "
             "47-61 frames/s on one core, p99 36-49 ms per frame.",

@@ -182,7 +182,24 @@ def _elevation(v: np.ndarray) -> float:
     return float(np.arctan2(v[..., 2], np.linalg.norm(v[..., :2], axis=-1)))
 
 
-_PARENT_OF = {child: (parent, i) for i, (parent, child) in enumerate(SEGMENTS)}
+def _segment_tree():
+    """Point names (key points, then mid_hip and mid_shoulder), each segment's parent and child point index,
+    and the 0/1 matrix (points, segments) of the segments on the path from mid_hip down to each point."""
+    from omniclone.retarget.skeleton import KEYPOINTS
+
+    names = (*KEYPOINTS, MID_HIP, MID_SHOULDER)
+    index = {n: i for i, n in enumerate(names)}
+    parent = np.array([index[a] for a, _ in SEGMENTS])
+    child = np.array([index[b] for _, b in SEGMENTS])
+    path = np.zeros((len(names), len(SEGMENTS)))
+    for s, (a, b) in enumerate(SEGMENTS):  # parents come before children in SEGMENTS
+        path[index[b]] = path[index[a]]
+        path[index[b], s] = 1.0
+    return names, parent, child, path
+
+
+_POINT_NAMES, _SEG_PARENT, _SEG_CHILD, _SEG_PATH = _segment_tree()
+_N_KP = len(_POINT_NAMES) - 2
 
 
 def scale_keypoints(keypoints: np.ndarray, cal: Calibration, anchor: np.ndarray) -> dict[str, np.ndarray]:
@@ -190,9 +207,13 @@ def scale_keypoints(keypoints: np.ndarray, cal: Calibration, anchor: np.ndarray)
 
     Returns name -> (..., 3) for every key point plus mid_hip and mid_shoulder (NaN stays NaN).
     """
-    p = with_midpoints(np.asarray(keypoints, dtype=np.float64))
-    out = {MID_HIP: np.asarray(anchor, dtype=np.float64)}
-    for parent, child in SEGMENTS:  # parents come before children in SEGMENTS
-        i = _PARENT_OF[child][1]
-        out[child] = out[parent] + cal.segment_scale[i] * (p[child] - p[parent])
-    return out
+    k = np.asarray(keypoints, dtype=np.float64)
+    hips = k[..., [KP["left_hip"], KP["left_shoulder"]], :] + k[..., [KP["right_hip"], KP["right_shoulder"]], :]
+    points = np.concatenate([k, 0.5 * hips], axis=-2)
+    # each point = anchor + the scaled segments on its path from mid_hip; a missing segment makes its subtree missing
+    seg = (points[..., _SEG_CHILD, :] - points[..., _SEG_PARENT, :]) * cal.segment_scale[:, None]
+    missing = ~np.isfinite(seg).all(axis=-1)
+    out = np.asarray(anchor, dtype=np.float64)[..., None, :] + _SEG_PATH @ np.where(missing[..., None], 0.0, seg)
+    if missing.any():
+        out[(missing.astype(np.float64) @ _SEG_PATH.T) > 0] = np.nan
+    return {name: out[..., i, :] for i, name in enumerate(_POINT_NAMES)}

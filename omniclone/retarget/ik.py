@@ -24,13 +24,36 @@ from omniclone.embodiment.kinematics import g1_kinematics
 
 @dataclass
 class FrameTask:
-    """Drive a link or site frame to a world position and/or orientation (w x y z)."""
+    """Drive a link or site frame to a world position and/or orientation (w x y z quaternion or 3x3 rotation matrix)."""
 
     frame: str
     position: np.ndarray | None = None
     orientation: np.ndarray | None = None
     position_weight: float = 1.0
     orientation_weight: float = 0.1
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Tasks laid out as least-squares rows: which rows of the stacked 6-row frame Jacobians, in which order."""
+
+    frame_ids: list[int]
+    rows: np.ndarray  # into the (6 * tasks) stacked Jacobian rows
+    block_of_row: np.ndarray  # the 3-row error block (one per position or orientation target) of each row
+    limit: np.ndarray  # per error block, m or rad
+    pos_frames: list[int]
+    rot_frames: list[int]
+    block_order: np.ndarray  # error blocks [positions..., orientations...] -> row order
+
+
+@dataclass
+class _Rows:
+    """One solve's tasks: their layout, and this call's row weights and targets."""
+
+    layout: _Layout
+    sqrt_weight: np.ndarray  # per row
+    pos_targets: np.ndarray  # (n_pos, 3)
+    rot_targets: list[np.ndarray]  # (3, 3) each
 
 
 @dataclass
@@ -69,6 +92,7 @@ class G1IK:
         self.model = self.kin.model
         self.data = self.model.createData()
         self._frame_ids: dict[str, int] = {}
+        self._layouts: dict[tuple, _Layout] = {}
         lim = joint_limits()
         self._lower = lim.lower + config.limit_margin
         self._upper = lim.upper - config.limit_margin
@@ -86,32 +110,66 @@ class G1IK:
         return fid
 
     def frame_poses(self, state: IKState, frames: list[str]) -> tuple[np.ndarray, np.ndarray]:
-        """World positions (n, 3) and orientations (n, 4, wxyz) of named frames at a configuration."""
+        """World positions (n, 3) and orientations (n, 4, wxyz, w >= 0) of named frames at a configuration."""
         pin = self.pin
         q = self.kin.to_pinocchio_q(state.root_pos, state.root_quat, state.joint_pos)
         pin.framesForwardKinematics(self.model, self.data, q)
-        pos = np.array([self.data.oMf[self.frame_id(f)].translation for f in frames])
-        quat = rot.matrix_to_quat(np.array([self.data.oMf[self.frame_id(f)].rotation for f in frames]))
-        return pos, quat
+        oMf = self.data.oMf
+        xyzquat = np.array([pin.SE3ToXYZQUAT(oMf[self.frame_id(f)]) for f in frames])  # x y z, qx qy qz qw
+        quat = xyzquat[:, [6, 3, 4, 5]]
+        quat[quat[:, 0] < 0] *= -1.0
+        return xyzquat[:, :3].copy(), quat
 
-    def _prepare(self, tasks: list[FrameTask]):
-        """Per task: frame id, target position, target rotation matrix, per-row weights (converted once)."""
-        with_rot = [t for t in tasks if t.orientation is not None and t.orientation_weight > 0]
-        mats = rot.quat_to_matrix(np.array([t.orientation for t in with_rot], dtype=np.float64)) if with_rot else []
-        mat_of = {id(t): m for t, m in zip(with_rot, mats)}
-        prepared = []
-        for t in tasks:
-            has_pos = t.position is not None and t.position_weight > 0
-            prepared.append(
-                (
-                    self.frame_id(t.frame),
-                    np.asarray(t.position, dtype=np.float64) if has_pos else None,
-                    mat_of.get(id(t)),
-                    np.full(3, t.position_weight),
-                    np.full(3, t.orientation_weight),
-                )
-            )
-        return prepared
+    def _prepare(self, tasks: list[FrameTask]) -> "_Rows":
+        """The tasks as rows of the least-squares problem. The layout is kept between calls with the same
+        frames and kinds of target (a streaming retargeter's every frame); targets and weights are read each call."""
+        has_pos = [t.position is not None and t.position_weight > 0 for t in tasks]
+        has_rot = [t.orientation is not None and t.orientation_weight > 0 for t in tasks]
+        key = tuple(zip([t.frame for t in tasks], has_pos, has_rot))
+        layout = self._layouts.get(key)
+        if layout is None:
+            layout = self._layout(tasks, has_pos, has_rot)
+            if len(self._layouts) >= 16:
+                self._layouts.clear()
+            self._layouts[key] = layout
+        weights, rot_targets = [], []
+        for t, p, r in zip(tasks, has_pos, has_rot):
+            if p:
+                weights.append(t.position_weight)
+            if r:
+                weights.append(t.orientation_weight)
+                R = np.asarray(t.orientation, dtype=np.float64)
+                if R.shape == (4,):
+                    R = rot.quat_to_matrix(R)
+                elif R.shape != (3, 3):
+                    raise ValueError(f"task {t.frame}: orientation must be a w x y z quaternion or a 3x3 matrix, got shape {R.shape}")
+                rot_targets.append(R)
+        pos_targets = np.array([t.position for t, p in zip(tasks, has_pos) if p], dtype=np.float64).reshape(-1, 3)
+        sqrt_weight = np.sqrt(np.array(weights, dtype=np.float64))[layout.block_of_row]
+        return _Rows(layout, sqrt_weight, pos_targets, rot_targets)
+
+    def _layout(self, tasks: list[FrameTask], has_pos: list[bool], has_rot: list[bool]) -> "_Layout":
+        cfg = self.config
+        fids = [self.frame_id(t.frame) for t in tasks]
+        rows, limits = [], []
+        for k, (p, r) in enumerate(zip(has_pos, has_rot)):
+            if p:
+                rows += [6 * k, 6 * k + 1, 6 * k + 2]
+                limits.append(cfg.max_position_error)
+            if r:
+                rows += [6 * k + 3, 6 * k + 4, 6 * k + 5]
+                limits.append(cfg.max_orientation_error)
+        # error blocks are computed as [positions..., orientations...]; rows go task by task
+        keys = [2 * k for k in range(len(tasks)) if has_pos[k]] + [2 * k + 1 for k in range(len(tasks)) if has_rot[k]]
+        return _Layout(
+            frame_ids=fids,
+            rows=np.array(rows, dtype=np.int64),
+            block_of_row=np.repeat(np.arange(len(limits)), 3),
+            limit=np.array(limits, dtype=np.float64),
+            pos_frames=[f for f, p in zip(fids, has_pos) if p],
+            rot_frames=[f for f, r in zip(fids, has_rot) if r],
+            block_order=np.argsort(np.array(keys, dtype=np.int64), kind="stable"),
+        )
 
     def solve(
         self,
@@ -129,47 +187,45 @@ class G1IK:
         `posture_weight` (scalar or per joint) overrides the config's pull towards `posture` for this call.
         """
         pin = self.pin
+        model, data = self.model, self.data
         cfg = self.config
         q = self.kin.to_pinocchio_q(init.root_pos, init.root_quat, init.joint_pos)
         joints = np.asarray(init.joint_pos, dtype=np.float64).copy()
         posture = DEFAULT_JOINT_POS if posture is None else np.asarray(posture, dtype=np.float64)
         w_post = cfg.posture_weight if posture_weight is None else posture_weight
-        nv = self._nv
+        nv, vidx = self._nv, self._vidx
         budget_lo = np.full(nv, -np.inf)
         budget_hi = np.full(nv, np.inf)
         if dt is not None and np.all(np.isfinite(self._vel)):
-            budget_lo[self._vidx] = -self._vel * dt
-            budget_hi[self._vidx] = self._vel * dt
+            budget_lo[vidx] = -self._vel * dt
+            budget_hi[vidx] = self._vel * dt
         spent = np.zeros(nv)
-        prepared = self._prepare(tasks)
+        rows = self._prepare(tasks)
+        layout, sqrt_w = rows.layout, rows.sqrt_weight
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        get_jacobian, log3, oMf = pin.getFrameJacobian, pin.log3, data.oMf
         for _ in range(max(1, iterations)):
-            pin.computeJointJacobians(self.model, self.data, q)
-            pin.updateFramePlacements(self.model, self.data)
-            rows, errs, weights = [], [], []
-            for fid, position, R_target, wp, wo in prepared:
-                oMf = self.data.oMf[fid]
-                J = pin.getFrameJacobian(self.model, self.data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-                if position is not None:
-                    rows.append(J[:3])
-                    errs.append(_shorten(position - oMf.translation, cfg.max_position_error))
-                    weights.append(wp)
-                if R_target is not None:
-                    rows.append(J[3:])
-                    errs.append(_shorten(pin.log3(R_target @ oMf.rotation.T), cfg.max_orientation_error))
-                    weights.append(wo)
-            A = np.concatenate(rows) if rows else np.zeros((0, nv))
-            b = np.concatenate(errs) if errs else np.zeros(0)
-            w = np.concatenate(weights) if weights else np.zeros(0)
-            Aw = A * w[:, None]
-            H = A.T @ Aw + cfg.damping * np.eye(nv)
-            g = -(Aw.T @ b)
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            A = np.array([get_jacobian(model, data, fid, lwa) for fid in layout.frame_ids]).reshape(-1, nv)[layout.rows]
+            errors = [rows.pos_targets - np.array([oMf[fid].translation for fid in layout.pos_frames]).reshape(-1, 3)]
+            errors += [log3(R @ oMf[fid].rotation.T)[None] for fid, R in zip(layout.rot_frames, rows.rot_targets)]
+            blocks = np.concatenate(errors)[layout.block_order]
+            # errors beyond their limit are shortened, so Gauss-Newton steps stay in the linear range
+            norms = np.sqrt(np.einsum("ij,ij->i", blocks, blocks))
+            scale = np.minimum(1.0, layout.limit / np.maximum(norms, 1e-300))
+            Aw = A * sqrt_w[:, None]
+            bw = (blocks * scale[:, None]).ravel() * sqrt_w
+            H = Aw.T @ Aw
+            H.flat[:: nv + 1] += cfg.damping
+            g = -(Aw.T @ bw)
             # posture regularisation on the joints
-            H[self._vidx, self._vidx] += w_post
-            g[self._vidx] -= w_post * (posture - joints)
+            H[vidx, vidx] += w_post
+            g[vidx] -= w_post * (posture - joints)
             lo = budget_lo - spent
             hi = budget_hi - spent
-            lo[self._vidx] = np.maximum(lo[self._vidx], self._lower - joints)
-            hi[self._vidx] = np.minimum(hi[self._vidx], self._upper - joints)
+            lo[vidx] = np.maximum(lo[vidx], self._lower - joints)
+            hi[vidx] = np.minimum(hi[vidx], self._upper - joints)
             if fix_root:
                 lo[:6] = 0.0
                 hi[:6] = 0.0
@@ -177,19 +233,14 @@ class G1IK:
                 lo[:6] = np.maximum(lo[:6], -cfg.root_step_limit)
                 hi[:6] = np.minimum(hi[:6], cfg.root_step_limit)
             # joints already outside their limits (a bad warm start) may move back but not further out
-            lo = np.minimum(lo, 0.0)
-            hi = np.maximum(hi, 0.0)
+            np.minimum(lo, 0.0, out=lo)
+            np.maximum(hi, 0.0, out=hi)
             dq = solve_box_qp(H, g, lo, hi)
-            q = pin.integrate(self.model, q, dq)
+            q = pin.integrate(model, q, dq)
             spent += dq
             joints = q[self.kin._q_index]
         root_pos, root_quat, joint_pos = self.kin.from_pinocchio_q(q)
         return IKState(root_pos, rot.quat_normalize(root_quat), joint_pos)
-
-
-def _shorten(e: np.ndarray, limit: float) -> np.ndarray:
-    norm = float(np.sqrt(e @ e))
-    return e * (limit / norm) if norm > limit else e
 
 
 def solve_box_qp(H: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray, max_iter: int = 60) -> np.ndarray:
@@ -200,6 +251,10 @@ def solve_box_qp(H: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray, m
     bound variable whose multiplier is wrong. Exact in finitely many passes for these small problems.
     """
     n = len(g)
+    # most problems have no active bound: the unconstrained minimiser, when feasible, is the answer
+    x = np.linalg.solve(H, -g)
+    if np.all(x >= lo) and np.all(x <= hi):
+        return x
     x = np.clip(np.zeros(n), lo, hi)
     at_lo = x <= lo
     at_hi = x >= hi

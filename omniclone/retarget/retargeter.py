@@ -15,7 +15,7 @@ from typing import Callable
 import numpy as np
 
 from omniclone import rotations as rot
-from omniclone.embodiment.bodies import BODY_INDEX, BODY_NAMES, FEET
+from omniclone.embodiment.bodies import BODY_INDEX, BODY_NAMES, FEET, ROOT_BODY
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS
 from omniclone.motion.clip import MotionClip
 from omniclone.motion.frame import ReferenceFrame
@@ -27,6 +27,7 @@ from omniclone.retarget.skeleton import KP, NUM_KEYPOINTS, REQUIRED_KEYPOINTS, H
 from omniclone.retarget.targets import FootConfig, Targets, TargetBuilder
 
 _FEET_IDX = np.array([BODY_INDEX[f] for f in FEET])
+_ROOT = BODY_INDEX[ROOT_BODY]
 _BODIES = list(BODY_NAMES)
 
 
@@ -229,22 +230,22 @@ class StreamingRetargeter:
 
     def _tasks(self, t: Targets) -> list[FrameTask]:
         w = self.config.weights
-        quat = rot.matrix_to_quat(np.stack([t.orientations[n] for n in ("pelvis", "torso_link", *FEET)]))
+        pos, ori = t.positions, t.orientations
         tasks = [
-            FrameTask("pelvis", t.positions["pelvis"], quat[0], w.pelvis_position, w.pelvis_orientation),
-            FrameTask("torso_link", None, quat[1], 0.0, w.torso_orientation),
+            FrameTask("pelvis", pos["pelvis"], ori["pelvis"], w.pelvis_position, w.pelvis_orientation),
+            FrameTask("torso_link", None, ori["torso_link"], 0.0, w.torso_orientation),
         ]
         for f, foot in enumerate(FEET):
             c = float(t.contact[f])
             tasks.append(
-                FrameTask(foot, t.positions[foot], quat[2 + f], w.ankle + c * (w.ankle_planted - w.ankle),
+                FrameTask(foot, pos[foot], ori[foot], w.ankle + c * (w.ankle_planted - w.ankle),
                           w.foot_orientation + c * (w.foot_orientation_planted - w.foot_orientation))
             )
         for side in ("left", "right"):
-            tasks.append(FrameTask(f"{side}_knee_link", t.positions[f"{side}_knee_link"], None, w.knee, 0.0))
-            tasks.append(FrameTask(f"{side}_shoulder_roll_link", t.positions[f"{side}_shoulder_roll_link"], None, w.shoulder, 0.0))
-            tasks.append(FrameTask(f"{side}_elbow_link", t.positions[f"{side}_elbow_link"], None, w.elbow, 0.0))
-            tasks.append(FrameTask(f"{side}_wrist_yaw_link", t.positions[f"{side}_wrist_yaw_link"], None, w.wrist, 0.0))
+            tasks.append(FrameTask(f"{side}_knee_link", pos[f"{side}_knee_link"], None, w.knee, 0.0))
+            tasks.append(FrameTask(f"{side}_shoulder_roll_link", pos[f"{side}_shoulder_roll_link"], None, w.shoulder, 0.0))
+            tasks.append(FrameTask(f"{side}_elbow_link", pos[f"{side}_elbow_link"], None, w.elbow, 0.0))
+            tasks.append(FrameTask(f"{side}_wrist_yaw_link", pos[f"{side}_wrist_yaw_link"], None, w.wrist, 0.0))
         return tasks
 
     def _solve(self, targets: Targets, dt: float | None) -> IKState:
@@ -280,18 +281,20 @@ class StreamingRetargeter:
             return ReferenceFrame(time, s.root_pos, s.root_quat, s.joint_pos, np.zeros(29), zeros3, zeros3.copy(),
                                   body_pos, body_quat, np.zeros((30, 3)), np.zeros((30, 3)))
         root_quat = s.root_quat if float(s.root_quat @ prev.root_quat) >= 0 else -s.root_quat
+        body_lin_vel = (body_pos - prev.body_pos) / dt
+        body_ang_vel = rot.quat_to_axis_angle(rot.quat_mul(body_quat, rot.quat_conj(prev.body_quat))) / dt
         return ReferenceFrame(
             time=time,
             root_pos=s.root_pos,
             root_quat=root_quat,
             joint_pos=s.joint_pos,
             joint_vel=(s.joint_pos - prev.joint_pos) / dt,
-            root_lin_vel=(s.root_pos - prev.root_pos) / dt,
-            root_ang_vel=rot.quat_to_axis_angle(rot.quat_mul(root_quat, rot.quat_conj(prev.root_quat))) / dt,
+            root_lin_vel=body_lin_vel[_ROOT].copy(),  # the root link is a body too
+            root_ang_vel=body_ang_vel[_ROOT].copy(),
             body_pos=body_pos,
             body_quat=body_quat,
-            body_lin_vel=(body_pos - prev.body_pos) / dt,
-            body_ang_vel=rot.quat_to_axis_angle(rot.quat_mul(body_quat, rot.quat_conj(prev.body_quat))) / dt,
+            body_lin_vel=body_lin_vel,
+            body_ang_vel=body_ang_vel,
         )
 
 

@@ -8,6 +8,7 @@ offset taken at the first frame, so a bad first frame cannot turn the robot roun
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,35 +40,33 @@ def frame_from_y_and_z(y: np.ndarray, z: np.ndarray) -> np.ndarray:
     """Rotation whose y axis is `y` and whose z axis is `z` made orthogonal to it (x = y cross z)."""
     y = _unit(y)
     z = _unit(z - (z @ y) * y)
-    x = np.cross(y, z)
-    return np.stack([x, y, z], axis=1)
+    (y0, y1, y2), (z0, z1, z2) = y.tolist(), z.tolist()  # a 3-vector cross product is cheaper in plain floats
+    return np.array([[y1 * z2 - y2 * z1, y0, z0], [y2 * z0 - y0 * z2, y1, z1], [y0 * z1 - y1 * z0, y2, z2]])
 
 
 def _yaw_pitch(yaw: float, pitch: float) -> np.ndarray:
-    cy, sy, cp, sp = np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch)
+    cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
     return np.array([[cy * cp, -sy, cy * sp], [sy * cp, cy, sy * sp], [-sp, 0.0, cp]])
 
 
 def _wrap(angle: float) -> float:
     """The angle in [-pi, pi)."""
-    return (angle + np.pi) % (2 * np.pi) - np.pi
+    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
-def sole_depth(R_foot: np.ndarray) -> float:
-    """How far below the ankle-roll link origin the lowest sole point lies for a foot orientation (3, 3)."""
+def sole_on_floor(R_foot: np.ndarray) -> tuple[float, np.ndarray]:
+    """For a foot orientation (3, 3): how far below the ankle-roll link origin its lowest sole point lies,
+    and how far (2,) that point moves horizontally compared with the foot lying flat at the same heading:
+    what the ankle must move by so a foot rolling on its toe or heel keeps its contact point still."""
     sole = sole_geometry()
-    return float(-(sole.centres @ R_foot[2]).min() + sole.radius)
-
-
-def roll_offset(R_foot: np.ndarray) -> np.ndarray:
-    """Horizontal shift (2,) of the lowest sole point when a foot of heading R_foot's takes orientation R_foot
-    instead of lying flat: what the ankle must move by so a foot rolling on its toe or heel keeps that point still."""
-    sole = sole_geometry()
-    lowest = sole.centres[int(np.argmin(sole.centres @ R_foot[2]))]
-    yaw = np.arctan2(R_foot[1, 0], R_foot[0, 0])
-    c, s = np.cos(yaw), np.sin(yaw)
-    flat = np.array([c * lowest[0] - s * lowest[1], s * lowest[0] + c * lowest[1]])
-    return (R_foot @ lowest)[:2] - flat
+    heights = sole.centres @ R_foot[2]
+    i = int(np.argmin(heights))
+    lowest = sole.centres[i]
+    x, y = float(lowest[0]), float(lowest[1])
+    yaw = math.atan2(float(R_foot[1, 0]), float(R_foot[0, 0]))
+    c, s = math.cos(yaw), math.sin(yaw)
+    flat = np.array([c * x - s * y, s * x + c * y])
+    return float(sole.radius - heights[i]), R_foot[:2] @ lowest - flat
 
 
 @dataclass(frozen=True)
@@ -126,12 +125,12 @@ class TargetBuilder:
         self._prev_human_feet = feet
         # judged at the robot's scale, so operators of any size plant their feet at the same moments
         w = contact_weight(cal.leg_scale * clearance, cal.leg_scale * speed, self.thresholds)
-        contact = np.nanmax(np.where(np.isfinite(w), w, -np.inf), axis=1).clip(0.0, 1.0)
+        contact = np.fmax(w[:, 0], w[:, 1])  # a rig without toes: the ankle's alone
         if self._contact is not None and dt:
             step = dt / self.feet.contact_ramp_time
-            contact = np.clip(contact, self._contact - step, self._contact + step)
+            contact = np.minimum(np.maximum(contact, self._contact - step), self._contact + step)
         self._contact = contact
-        return contact, np.nanmin(clearance, axis=1)
+        return contact, np.fmin(clearance[:, 0], clearance[:, 1])
 
     def _foot_orientations(self, p: dict[str, np.ndarray], heading: float, contact: np.ndarray, dt: float | None) -> list[np.ndarray]:
         """Each foot's target orientation: the human foot's heading and pitch, held and flattened while planted."""
@@ -141,18 +140,19 @@ class TargetBuilder:
         human_yaw = np.empty(2)
         out = []
         for f, s in enumerate(SIDES):
-            toe_vec = p[f"{s}_toe"] - p[f"{s}_ankle"]
+            tx, ty, tz = (p[f"{s}_toe"] - p[f"{s}_ankle"]).tolist()  # scalar math in plain floats: cheaper per frame
             yaw, pitch = heading, 0.0
-            if np.all(np.isfinite(toe_vec)):
-                flat = float(np.hypot(toe_vec[0], toe_vec[1]))
+            if math.isfinite(tx + ty + tz):
+                flat = math.hypot(tx, ty)
                 # a foot pointing steeply down has no reliable heading of its own: lean on the pelvis's,
                 # blending directions as vectors so a toe spinning about the vertical cannot flip the result
-                trust = float(np.clip((flat / max(float(np.linalg.norm(toe_vec)), 1e-9) - 0.35) / 0.4, 0.0, 1.0))
+                trust = min(1.0, max(0.0, (flat / max(math.hypot(flat, tz), 1e-9) - 0.35) / 0.4))
                 if trust > 0:
                     trust = trust * trust * (3.0 - 2.0 * trust)
-                    d = trust * toe_vec[:2] / flat + (1.0 - trust) * np.array([np.cos(heading), np.sin(heading)])
-                    yaw = float(np.arctan2(d[1], d[0]))
-                pitch = -(float(np.arctan2(toe_vec[2], flat)) - self.cal.toe_pitch[f])
+                    dx = trust * tx / flat + (1.0 - trust) * math.cos(heading)
+                    dy = trust * ty / flat + (1.0 - trust) * math.sin(heading)
+                    yaw = math.atan2(dy, dx)
+                pitch = -(math.atan2(tz, flat) - float(self.cal.toe_pitch[f]))
             human_yaw[f] = yaw
             c = float(contact[f])
             if self._prev_human_yaw is not None:
@@ -160,9 +160,9 @@ class TargetBuilder:
                 # a lifted one turns back to the human's, never faster than catch_up_rate
                 lock = float(self.yaw_lock[f]) - c * _wrap(yaw - float(self._prev_human_yaw[f]))
                 relax = (1.0 - c) * fade * lock
-                self.yaw_lock[f] = lock - float(np.clip(relax, -cfg.catch_up_rate * dt, cfg.catch_up_rate * dt))
+                self.yaw_lock[f] = lock - min(cfg.catch_up_rate * dt, max(-cfg.catch_up_rate * dt, relax))
             # within the flat band a planted foot stays flat; beyond it, it rolls onto its toe or heel
-            pitch -= c * float(np.clip(pitch, -cfg.flat_pitch, cfg.flat_pitch))
+            pitch -= c * min(cfg.flat_pitch, max(-cfg.flat_pitch, pitch))
             out.append(_yaw_pitch(yaw + float(self.yaw_lock[f]), pitch))
         self._prev_human_yaw = human_yaw
         return out
@@ -190,7 +190,8 @@ class TargetBuilder:
 
         # planted feet stay put: the whole body shifts by what the planted feet's contact points would slide
         ankles = np.stack([p[f"{s}_ankle"][:2] for s in SIDES])
-        free = ankles + np.stack([roll_offset(R) for R in R_feet])
+        on_floor = [sole_on_floor(R) for R in R_feet]
+        free = ankles + np.stack([offset for _, offset in on_floor])
         if self._prev_free_feet is not None:
             slide = free - self._prev_free_feet
             total = float(contact.sum())
@@ -214,6 +215,6 @@ class TargetBuilder:
             ankle[:2] += self.foot_lock[f]
             lift = max(0.0, float(clearance[f])) if np.isfinite(clearance[f]) else 0.0
             # the ankle height that puts this foot's lowest sole point on the floor, then the human's lift
-            ankle[2] = sole_depth(R_feet[f]) + max(cal.leg_scale * lift, self.feet.swing_clearance) * (1.0 - contact[f])
+            ankle[2] = on_floor[f][0] + max(cal.leg_scale * lift, self.feet.swing_clearance) * (1.0 - contact[f])
             pos[f"{s}_ankle_roll_link"] = ankle
         return Targets(pos, ori, contact, heading)
