@@ -21,6 +21,7 @@ from omniclone.retarget.retargeter import (
     retarget,
 )
 from omniclone.retarget.skeleton import KEYPOINTS, SKELETONS, HumanSkeleton, detect_skeleton
+from omniclone.retarget.targets import FootConfig
 
 __all__ = [
     "KEYPOINTS",
@@ -30,6 +31,7 @@ __all__ = [
     "BodyStreamError",
     "Calibration",
     "CalibrationError",
+    "FootConfig",
     "HumanFrame",
     "HumanMotion",
     "HumanSkeleton",

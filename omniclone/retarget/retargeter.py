@@ -64,6 +64,8 @@ DEFAULT_MAX_JOINT_SPEED = 8.5
 
 @dataclass(frozen=True)
 class RetargetConfig:
+    """How each frame is solved. The defaults serve live streaming; `OFFLINE_CONFIG` spends more IK iterations."""
+
     iterations: int = 2  # IK iterations per frame, warm started from the previous frame
     first_frame_iterations: int = 40  # the first frame starts from the default pose
     velocity_limits: bool = True  # the motors' velocity limits (and max_joint_speed) bound each frame's joint change
