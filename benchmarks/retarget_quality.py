@@ -145,7 +145,7 @@ def main() -> None:
             "",
             *bound_table,
             "",
-            "Without the bound the largest steps are the human's own speed, not artefacts of foot contact: hop push-offs in 01_01 "
+            "Without the bound the largest steps are the human's own speed: hop push-offs in 01_01 "
             "(the human's ankle flexes up to 0.46 rad per 30 Hz frame there), toe-marker flicks in 01_03 (the toe key point turns "
             "~40 degrees in 40 ms and back while the foot is in the air), punches in Boxing_Toes (elbows up to 0.9 rad per 30 Hz "
             "frame). Foot targets pass through touch-down and lift-off continuously: a planted foot rolls on its toe or heel with "

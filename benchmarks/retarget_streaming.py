@@ -5,7 +5,7 @@ pushed frame by frame at 50 Hz as a live body tracker would deliver it, after th
 
 The machine this runs on is shared: other processes take the core away (wall clock) and slow the
 thread down while it runs (caches, a hyperthread sibling: CPU time too). So the process is pinned
-to one CPU and the same stream is retargeted several times; each run does identical work, so
+to one CPU (the least contended one at the start) and the same stream is retargeted several times; each run does identical work, so
 interference only ever adds time. Three views are reported, each with its verdict:
 - each run's own figures, from the best run (what one pass measured, interference included);
 - per frame, the fastest of the runs: the cost of the computation itself on an undisturbed core;
@@ -28,7 +28,7 @@ from omniclone.retarget import StreamingRetargeter, load_human_motion  # noqa: E
 
 FPS_GOAL = 500.0
 P99_GOAL_MS = 2.0
-RUNS = 7
+RUNS = 9
 
 
 def one_run(human) -> tuple[np.ndarray, np.ndarray]:
@@ -42,6 +42,19 @@ def one_run(human) -> tuple[np.ndarray, np.ndarray]:
         live.push(human.positions[i], i / 50.0)
         cpu[i - 1], wall[i - 1] = time.thread_time() - c, time.perf_counter() - t
     return cpu, wall
+
+
+def quietest_cpu(human) -> int:
+    """The CPU of this process's set on which a short stretch of the stream runs fastest right now."""
+    times = {}
+    for cpu in sorted(os.sched_getaffinity(0)):
+        os.sched_setaffinity(0, {cpu})
+        live = StreamingRetargeter(human.joint_names, skeleton=human.skeleton)
+        start = time.thread_time()
+        for i in range(120):
+            live.push(human.positions[i], i / 50.0)
+        times[cpu] = time.thread_time() - start
+    return min(times, key=times.get)
 
 
 def figures(per_frame_s: np.ndarray) -> dict[str, float]:
@@ -58,7 +71,7 @@ def main() -> None:
         warnings.simplefilter("ignore")
         human = load_human_motion(data / "bvh" / "01_01.bvh")
     human = human[human.leading_reference_frames():].resample(50.0)
-    cpu_id = sorted(os.sched_getaffinity(0))[-1]
+    cpu_id = quietest_cpu(human)
     os.sched_setaffinity(0, {cpu_id})  # one core: no migrations, no second core to borrow
     load_before = os.getloadavg()[0]
     one_run(human)  # warm-up: imports, caches, the IK's task layout
@@ -91,8 +104,8 @@ def main() -> None:
         [
             f"Input: CMU 01_01.bvh (31-joint rig), {n} frames at 50 Hz pushed one by one into `StreamingRetargeter` with its "
             "defaults (2 IK iterations per frame, warm started, joint limits and the 8.5 rad/s joint speed bound, foot contact, "
-            "floor correction, ReferenceFrame with body poses and velocities); one thread, the process pinned to one CPU, "
-            f"{RUNS} identical runs after a warm-up. Load average during the runs: {load:.1f} on {os.cpu_count()} cores (the "
+            "floor correction, ReferenceFrame with body poses and velocities); one thread, the process pinned to one CPU (the one "
+            f"that ran a short trial stretch fastest), {RUNS} identical runs after a warm-up. Load average during the runs: {load:.1f} on {os.cpu_count()} cores (the "
             "machine is shared).",
             "",
             *rows,
