@@ -15,7 +15,7 @@ from typing import Callable
 import numpy as np
 
 from omniclone import rotations as rot
-from omniclone.embodiment.bodies import BODY_INDEX, BODY_NAMES, FEET
+from omniclone.embodiment.bodies import BODY_INDEX, BODY_NAMES, FEET, ROOT_BODY
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS
 from omniclone.motion.clip import MotionClip
 from omniclone.motion.frame import ReferenceFrame
@@ -24,9 +24,10 @@ from omniclone.retarget.feet import ContactThresholds, lowest_sole_points
 from omniclone.retarget.human import HumanFrame, HumanMotion
 from omniclone.retarget.ik import FrameTask, G1IK, IKConfig, IKState
 from omniclone.retarget.skeleton import KP, NUM_KEYPOINTS, REQUIRED_KEYPOINTS, HumanSkeleton, get_skeleton
-from omniclone.retarget.targets import Targets, TargetBuilder
+from omniclone.retarget.targets import FootConfig, Targets, TargetBuilder
 
 _FEET_IDX = np.array([BODY_INDEX[f] for f in FEET])
+_ROOT = BODY_INDEX[ROOT_BODY]
 _BODIES = list(BODY_NAMES)
 
 
@@ -47,16 +48,34 @@ class TaskWeights:
     wrist: float = 1.0
 
 
+# rad/s, every joint. Faster human motion (punches, hop push-offs: 10-27 rad/s at elbows and ankles) is
+# followed at this speed and caught up as soon as the human slows. Why this value:
+# - the retargeting issue's bound for a smooth reference, < 0.3 rad between 30 Hz frames (9 rad/s),
+#   less a margin for the 30 Hz resampling;
+# - what trackers learn from: in Unitree's LAFAN1-G1 retargets (26 clips, 30 Hz) 99.6 % of joint-frames
+#   move slower than 8.5 rad/s (p99 6.5, p99.9 11);
+# - what the G1 follows: a position-only PD with mjlab's gains (kd = 2 zeta armature omega) spends kd * v
+#   of torque on damping alone; at 8.5 rad/s that is 25-39 % of the effort limit of the hip, knee, waist,
+#   ankle and arm motors, and 8.5 rad/s is 23-43 % of their no-load speeds (20-37 rad/s). (The 4010
+#   wrist pitch/yaw motors, 5 N m against kd 1.07, top out at 4.7 rad/s under these gains whatever the
+#   reference does.)
+DEFAULT_MAX_JOINT_SPEED = 8.5
+
+
 @dataclass(frozen=True)
 class RetargetConfig:
+    """How each frame is solved. The defaults serve live streaming; `OFFLINE_CONFIG` spends more IK iterations."""
+
     iterations: int = 2  # IK iterations per frame, warm started from the previous frame
     first_frame_iterations: int = 40  # the first frame starts from the default pose
-    velocity_limits: bool = True  # the motors' velocity limits bound each frame's joint change
+    velocity_limits: bool = True  # the motors' velocity limits (and max_joint_speed) bound each frame's joint change
+    max_joint_speed: float | None = DEFAULT_MAX_JOINT_SPEED  # rad/s, every joint; None: the motors' limits only
     posture_weight: float = 3e-3  # pull of free joints (wrists, arm twist at a straight elbow) to the default pose
     smoothness_weight: float = 1e-2  # pull of every joint towards its previous-frame angle (no sudden branch switches)
     pelvis_tilt_share: float = 0.5  # part of the trunk's tilt the pelvis takes (the waist takes the rest)
     weights: TaskWeights = field(default_factory=TaskWeights)
     contact: ContactThresholds = field(default_factory=ContactThresholds)
+    feet: FootConfig = field(default_factory=FootConfig)
 
 
 OFFLINE_CONFIG = RetargetConfig(iterations=6)
@@ -98,7 +117,10 @@ class StreamingRetargeter:
             self._bind(tuple(joint_names))
         self.calibration = calibration if calibrate else Calibration.identity()
         self._given_calibration = self.calibration
-        self._ik = G1IK(IKConfig(posture_weight=config.posture_weight))
+        speed = float("inf") if config.max_joint_speed is None else float(config.max_joint_speed)
+        if not speed > 0:
+            raise ValueError(f"max_joint_speed must be positive (rad/s) or None, got {config.max_joint_speed}")
+        self._ik = G1IK(IKConfig(posture_weight=config.posture_weight, max_joint_speed=speed))
         self.stats = RetargetStats()
         self._reset_motion()
 
@@ -184,7 +206,8 @@ class StreamingRetargeter:
                         raise RetargetInputError(str(exc)) from exc
                     self.stats.dropped += 1
                     return self._last
-            self._builder = TargetBuilder(self.calibration, pelvis_tilt_share=self.config.pelvis_tilt_share, contact=self.config.contact)
+            self._builder = TargetBuilder(self.calibration, pelvis_tilt_share=self.config.pelvis_tilt_share,
+                                          contact=self.config.contact, feet=self.config.feet)
         dt = None if self._last_time is None else timestamp - self._last_time
         targets = self._builder.build(k, dt)
         state, body_pos, body_quat = self._on_floor(self._solve(targets, dt), targets)
@@ -209,22 +232,22 @@ class StreamingRetargeter:
 
     def _tasks(self, t: Targets) -> list[FrameTask]:
         w = self.config.weights
-        quat = rot.matrix_to_quat(np.stack([t.orientations[n] for n in ("pelvis", "torso_link", *FEET)]))
+        pos, ori = t.positions, t.orientations
         tasks = [
-            FrameTask("pelvis", t.positions["pelvis"], quat[0], w.pelvis_position, w.pelvis_orientation),
-            FrameTask("torso_link", None, quat[1], 0.0, w.torso_orientation),
+            FrameTask("pelvis", pos["pelvis"], ori["pelvis"], w.pelvis_position, w.pelvis_orientation),
+            FrameTask("torso_link", None, ori["torso_link"], 0.0, w.torso_orientation),
         ]
         for f, foot in enumerate(FEET):
             c = float(t.contact[f])
             tasks.append(
-                FrameTask(foot, t.positions[foot], quat[2 + f], w.ankle + c * (w.ankle_planted - w.ankle),
+                FrameTask(foot, pos[foot], ori[foot], w.ankle + c * (w.ankle_planted - w.ankle),
                           w.foot_orientation + c * (w.foot_orientation_planted - w.foot_orientation))
             )
         for side in ("left", "right"):
-            tasks.append(FrameTask(f"{side}_knee_link", t.positions[f"{side}_knee_link"], None, w.knee, 0.0))
-            tasks.append(FrameTask(f"{side}_shoulder_roll_link", t.positions[f"{side}_shoulder_roll_link"], None, w.shoulder, 0.0))
-            tasks.append(FrameTask(f"{side}_elbow_link", t.positions[f"{side}_elbow_link"], None, w.elbow, 0.0))
-            tasks.append(FrameTask(f"{side}_wrist_yaw_link", t.positions[f"{side}_wrist_yaw_link"], None, w.wrist, 0.0))
+            tasks.append(FrameTask(f"{side}_knee_link", pos[f"{side}_knee_link"], None, w.knee, 0.0))
+            tasks.append(FrameTask(f"{side}_shoulder_roll_link", pos[f"{side}_shoulder_roll_link"], None, w.shoulder, 0.0))
+            tasks.append(FrameTask(f"{side}_elbow_link", pos[f"{side}_elbow_link"], None, w.elbow, 0.0))
+            tasks.append(FrameTask(f"{side}_wrist_yaw_link", pos[f"{side}_wrist_yaw_link"], None, w.wrist, 0.0))
         return tasks
 
     def _solve(self, targets: Targets, dt: float | None) -> IKState:
@@ -260,18 +283,20 @@ class StreamingRetargeter:
             return ReferenceFrame(time, s.root_pos, s.root_quat, s.joint_pos, np.zeros(29), zeros3, zeros3.copy(),
                                   body_pos, body_quat, np.zeros((30, 3)), np.zeros((30, 3)))
         root_quat = s.root_quat if float(s.root_quat @ prev.root_quat) >= 0 else -s.root_quat
+        body_lin_vel = (body_pos - prev.body_pos) / dt
+        body_ang_vel = rot.quat_to_axis_angle(rot.quat_mul(body_quat, rot.quat_conj(prev.body_quat))) / dt
         return ReferenceFrame(
             time=time,
             root_pos=s.root_pos,
             root_quat=root_quat,
             joint_pos=s.joint_pos,
             joint_vel=(s.joint_pos - prev.joint_pos) / dt,
-            root_lin_vel=(s.root_pos - prev.root_pos) / dt,
-            root_ang_vel=rot.quat_to_axis_angle(rot.quat_mul(root_quat, rot.quat_conj(prev.root_quat))) / dt,
+            root_lin_vel=body_lin_vel[_ROOT].copy(),  # the root link is a body too
+            root_ang_vel=body_ang_vel[_ROOT].copy(),
             body_pos=body_pos,
             body_quat=body_quat,
-            body_lin_vel=(body_pos - prev.body_pos) / dt,
-            body_ang_vel=rot.quat_to_axis_angle(rot.quat_mul(body_quat, rot.quat_conj(prev.body_quat))) / dt,
+            body_lin_vel=body_lin_vel,
+            body_ang_vel=body_ang_vel,
         )
 
 
@@ -343,6 +368,7 @@ def retarget(
         "calibration": cal.summary(),
         "calibrated": calibration is not None,
         "skipped_reference_frames": skipped,
+        "max_joint_speed": config.max_joint_speed if config.velocity_limits else None,
     }
     clip = MotionClip(fps=fps, root_pos=root_pos, root_quat=root_quat, joint_pos=joint_pos, name=motion.name,
                       source=f"retargeted:{motion.source}", meta=meta)
