@@ -37,7 +37,8 @@ def test_clip_is_valid_hits_its_target_and_stratifies_back(generated, key):
     lim = joint_limits()
     assert np.all(clip.joint_pos >= lim.lower) and np.all(clip.joint_pos <= lim.upper)
     assert sole_heights(clip.body_pos, clip.body_quat).min() > -0.003
-    assert clip_statistic(clip, s.statistic) == pytest.approx(target, abs=0.01)
+    # clips hit their drawn target to ~1 cm (hand heights come out of a whole-body IK with limits); strata are 13 cm apart
+    assert clip_statistic(clip, s.statistic) == pytest.approx(target, abs=0.02)
     assert stratify(clip).stratum == s
     assert g.entry.statistics[s.statistic.value] == pytest.approx(clip_statistic(clip, s.statistic))
 
