@@ -11,7 +11,7 @@ import importlib
 import sys
 
 # (module under omniclone.commands, in the order --help lists them)
-COMMAND_MODULES: tuple[str, ...] = ("demo", "motion")
+COMMAND_MODULES: tuple[str, ...] = ("demo", "motion", "data", "train-tracker")
 
 
 class CommandError(Exception):
@@ -29,7 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"omniclone {_version()}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
     for name in COMMAND_MODULES:
-        importlib.import_module(f"omniclone.commands.{name}").register(subparsers)
+        importlib.import_module(f"omniclone.commands.{name.replace('-', '_')}").register(subparsers)
     return parser
 
 

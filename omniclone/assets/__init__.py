@@ -1,0 +1,1 @@
+"""Files shipped inside the package: the default tracker policy (tracker/student.onnx)."""

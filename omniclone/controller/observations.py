@@ -1,0 +1,289 @@
+"""Observation builders of the tracker: plain functions of the robot state and a reference window.
+
+One implementation serves training (batched torch tensors inside the mjlab env), the MuJoCo
+runtime and deployment (single numpy samples): every builder below is written with
+`omniclone.controller.arraymath`, which accepts both. The observation is a short list of
+*tokens*, one vector each, that the transformer projects separately:
+
+Teacher (privileged, 4 tokens), everything in the robot's base (pelvis) frame:
+  proprio    joint pos - default (29), joint vel (29), gravity (3), root angular velocity (3), last action (29)
+  privileged key-body positions (3), orientations (6D), linear and angular velocities (3 + 3), each of the
+             14 tracked links; root linear velocity (3) and root height (1)
+  ref_joints reference joint pos - default and joint vel (58) for each future frame
+  ref_bodies reference key-body positions (3) and orientations (6D) for each future frame, plus the current
+             frame's key-body linear and angular velocities (14 x 6)
+Student (deployable, 2 tokens):
+  proprio    as the teacher's
+  reference  for each future frame: key-body positions (3) and orientations (6D) in the heading frame of the
+             reference's current root (origin on the floor below it), and the reference root linear velocity
+             in that frame (3). Nothing here needs the robot's global position or per-link velocities.
+
+Future frames are taken at `future_offsets` policy steps ahead (default 0, 1, 2, 4, 8: the frame to
+track now and up to 160 ms ahead, what a teleoperation FIFO buffer or a VLA chunk can offer; a live
+source that cannot look ahead repeats its latest frame).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from omniclone.controller import arraymath as am
+from omniclone.embodiment.bodies import TRACKED_BODIES, TRACKED_BODY_INDICES
+from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, NUM_JOINTS
+from omniclone.embodiment.state import RobotState
+from omniclone.embodiment.timing import POLICY_DT
+from omniclone.motion.frame import ReferenceFrame
+
+Array = am.Array
+
+KEY_BODIES: tuple[str, ...] = TRACKED_BODIES
+NUM_KEY_BODIES: int = len(KEY_BODIES)
+DEFAULT_FUTURE_OFFSETS: tuple[int, ...] = (0, 1, 2, 4, 8)
+
+PROPRIO_SIZE = 3 * NUM_JOINTS + 6
+PRIVILEGED_SIZE = NUM_KEY_BODIES * 15 + 4
+REF_JOINTS_PER_FRAME = 2 * NUM_JOINTS
+REF_BODIES_PER_FRAME = NUM_KEY_BODIES * 9
+STUDENT_REF_PER_FRAME = NUM_KEY_BODIES * 9 + 3
+
+
+@dataclass
+class RobotInputs:
+    """What the builders read of the robot, batch-first (B, …); world frame unless stated."""
+
+    joint_pos: Array  # (B, 29)
+    joint_vel: Array  # (B, 29)
+    root_quat: Array  # (B, 4) pelvis orientation, wxyz
+    root_ang_vel_b: Array  # (B, 3) pelvis angular velocity in the pelvis frame (the IMU gyro)
+    root_pos: Array | None = None  # (B, 3) privileged from here on
+    root_lin_vel: Array | None = None  # (B, 3)
+    body_pos: Array | None = None  # (B, 14, 3) key bodies
+    body_quat: Array | None = None  # (B, 14, 4)
+    body_lin_vel: Array | None = None  # (B, 14, 3)
+    body_ang_vel: Array | None = None  # (B, 14, 3)
+
+
+@dataclass
+class ReferenceWindow:
+    """The reference at the future offsets, batch-first (B, F, …); world frame."""
+
+    joint_pos: Array  # (B, F, 29)
+    joint_vel: Array  # (B, F, 29)
+    root_pos: Array  # (B, F, 3)
+    root_quat: Array  # (B, F, 4)
+    root_lin_vel: Array  # (B, F, 3)
+    body_pos: Array  # (B, F, 14, 3) key bodies
+    body_quat: Array  # (B, F, 14, 4)
+    body_lin_vel: Array  # (B, 14, 3) key bodies at the current frame
+    body_ang_vel: Array  # (B, 14, 3)
+
+
+@dataclass(frozen=True)
+class ObservationLayout:
+    """Names and sizes of the tokens of one observation, in order (what ONNX metadata records)."""
+
+    kind: str  # "teacher" or "student"
+    future_offsets: tuple[int, ...]
+    tokens: tuple[tuple[str, int], ...]
+
+    @property
+    def size(self) -> int:
+        return sum(n for _, n in self.tokens)
+
+    @property
+    def token_sizes(self) -> tuple[int, ...]:
+        return tuple(n for _, n in self.tokens)
+
+    @property
+    def horizon(self) -> int:
+        return max(self.future_offsets)
+
+
+def teacher_layout(future_offsets: tuple[int, ...] = DEFAULT_FUTURE_OFFSETS) -> ObservationLayout:
+    f = len(future_offsets)
+    return ObservationLayout(
+        "teacher",
+        tuple(future_offsets),
+        (
+            ("proprio", PROPRIO_SIZE),
+            ("privileged", PRIVILEGED_SIZE),
+            ("ref_joints", f * REF_JOINTS_PER_FRAME),
+            ("ref_bodies", f * REF_BODIES_PER_FRAME + NUM_KEY_BODIES * 6),
+        ),
+    )
+
+
+def student_layout(future_offsets: tuple[int, ...] = DEFAULT_FUTURE_OFFSETS) -> ObservationLayout:
+    f = len(future_offsets)
+    return ObservationLayout(
+        "student", tuple(future_offsets), (("proprio", PROPRIO_SIZE), ("reference", f * STUDENT_REF_PER_FRAME))
+    )
+
+
+def layout_for(kind: str, future_offsets: tuple[int, ...] = DEFAULT_FUTURE_OFFSETS) -> ObservationLayout:
+    if kind == "teacher":
+        return teacher_layout(future_offsets)
+    if kind == "student":
+        return student_layout(future_offsets)
+    raise ValueError(f"observation kind must be 'teacher' or 'student', got {kind!r}")
+
+
+def _like(x: Array, value: np.ndarray) -> Array:
+    """A constant as the same kind of array (and dtype/device) as x."""
+    if am.is_torch(x):
+        import torch
+
+        return torch.as_tensor(np.array(value), dtype=x.dtype, device=x.device)
+    return np.asarray(value, dtype=x.dtype)
+
+
+# -- tokens ------------------------------------------------------------------------------------------
+
+
+def proprio_token(robot: RobotInputs, last_action: Array) -> Array:
+    """(B, 93): joint pos - default, joint vel, gravity and angular velocity in the pelvis frame, last action."""
+    q_rel = robot.joint_pos - _like(robot.joint_pos, DEFAULT_JOINT_POS)
+    gravity = am.gravity_in_frame(robot.root_quat)
+    return am.cat([q_rel, robot.joint_vel, gravity, robot.root_ang_vel_b, last_action])
+
+
+def privileged_token(robot: RobotInputs) -> Array:
+    """(B, 214): the key bodies' poses and velocities in the pelvis frame, root velocity and height."""
+    q = robot.root_quat[:, None, :]
+    pos = am.quat_apply_inverse(q, robot.body_pos - robot.root_pos[:, None, :])
+    ori = am.quat_to_6d(am.quat_mul(am.quat_conj(q), robot.body_quat))
+    lin = am.quat_apply_inverse(q, robot.body_lin_vel)
+    ang = am.quat_apply_inverse(q, robot.body_ang_vel)
+    per_body = am.flatten_from(am.cat([pos, ori, lin, ang]), -2)
+    root_lin = am.quat_apply_inverse(robot.root_quat, robot.root_lin_vel)
+    return am.cat([per_body, root_lin, robot.root_pos[:, 2:3]])
+
+
+def reference_joint_token(ref: ReferenceWindow) -> Array:
+    """(B, F*58): reference joint positions (minus the default pose) and velocities at each future frame."""
+    q_rel = ref.joint_pos - _like(ref.joint_pos, DEFAULT_JOINT_POS)
+    return am.flatten_from(am.cat([q_rel, ref.joint_vel]), -2)
+
+
+def reference_body_token(robot: RobotInputs, ref: ReferenceWindow) -> Array:
+    """(B, F*126 + 84): reference key-body poses relative to the robot's pelvis, current key-body velocities."""
+    q = robot.root_quat[:, None, None, :]
+    pos = am.quat_apply_inverse(q, ref.body_pos - robot.root_pos[:, None, None, :])
+    ori = am.quat_to_6d(am.quat_mul(am.quat_conj(q), ref.body_quat))
+    poses = am.flatten_from(am.cat([pos, ori]), -3)
+    qb = robot.root_quat[:, None, :]
+    vel = am.cat([am.quat_apply_inverse(qb, ref.body_lin_vel), am.quat_apply_inverse(qb, ref.body_ang_vel)])
+    return am.cat([poses, am.flatten_from(vel, -2)])
+
+
+def student_reference_token(ref: ReferenceWindow) -> Array:
+    """(B, F*129): reference key-body poses and root velocity in the heading frame of the reference's current root."""
+    heading = am.yaw_quat(ref.root_quat[:, 0])  # (B, 4)
+    root0 = ref.root_pos[:, 0]
+    origin = am.stack([root0[..., 0], root0[..., 1], root0[..., 2] * 0.0])  # on the floor below the root
+    h = heading[:, None, None, :]
+    pos = am.quat_apply_inverse(h, ref.body_pos - origin[:, None, None, :])
+    ori = am.quat_to_6d(am.quat_mul(am.quat_conj(h), ref.body_quat))
+    per_frame = am.flatten_from(am.cat([pos, ori]), -2)  # (B, F, 126)
+    vel = am.quat_apply_inverse(heading[:, None, :], ref.root_lin_vel)  # (B, F, 3)
+    return am.flatten_from(am.cat([per_frame, vel]), -2)
+
+
+def teacher_tokens(robot: RobotInputs, ref: ReferenceWindow, last_action: Array) -> list[Array]:
+    return [proprio_token(robot, last_action), privileged_token(robot), reference_joint_token(ref), reference_body_token(robot, ref)]
+
+
+def student_tokens(robot: RobotInputs, ref: ReferenceWindow, last_action: Array) -> list[Array]:
+    return [proprio_token(robot, last_action), student_reference_token(ref)]
+
+
+def build_observation(layout: ObservationLayout, robot: RobotInputs, ref: ReferenceWindow, last_action: Array) -> Array:
+    """The flat observation vector (B, layout.size), tokens concatenated in layout order."""
+    tokens = teacher_tokens(robot, ref, last_action) if layout.kind == "teacher" else student_tokens(robot, ref, last_action)
+    return am.cat(tokens)
+
+
+# -- numpy inputs from the runtime types ----------------------------------------------------------------
+
+
+def robot_inputs_from_state(state: RobotState, privileged: bool) -> RobotInputs:
+    """A batch of one from a `RobotState` (the privileged fields need the state's body arrays)."""
+    inputs = RobotInputs(
+        joint_pos=np.asarray(state.joint_pos, dtype=np.float64)[None],
+        joint_vel=np.asarray(state.joint_vel, dtype=np.float64)[None],
+        root_quat=np.asarray(state.root_quat, dtype=np.float64)[None],
+        root_ang_vel_b=np.asarray(state.imu_gyro, dtype=np.float64)[None],
+    )
+    if privileged:
+        if state.body_pos is None or state.body_lin_vel is None:
+            raise ValueError("the teacher observation needs RobotState.body_* (privileged link states)")
+        idx = TRACKED_BODY_INDICES
+        inputs.root_pos = np.asarray(state.root_pos, dtype=np.float64)[None]
+        inputs.root_lin_vel = np.asarray(state.root_lin_vel, dtype=np.float64)[None]
+        inputs.body_pos = state.body_pos[idx][None]
+        inputs.body_quat = state.body_quat[idx][None]
+        inputs.body_lin_vel = state.body_lin_vel[idx][None]
+        inputs.body_ang_vel = state.body_ang_vel[idx][None]
+    return inputs
+
+
+def _frame_bodies(frame: ReferenceFrame) -> tuple[np.ndarray, np.ndarray]:
+    """All 30 link poses of a reference frame, by FK when the source sent none."""
+    if frame.body_pos is not None and frame.body_quat is not None:
+        return np.asarray(frame.body_pos), np.asarray(frame.body_quat)
+    from omniclone.embodiment.kinematics import g1_kinematics
+
+    pos, quat = g1_kinematics().fk(frame.root_pos[None], frame.root_quat[None], frame.joint_pos[None])
+    return pos[0], quat[0]
+
+
+def reference_window(reference: list[ReferenceFrame], future_offsets: tuple[int, ...]) -> ReferenceWindow:
+    """A batch of one from a controller's reference list ([0] now, [k] k steps ahead; short lists repeat their last frame)."""
+    if not reference:
+        raise ValueError("the reference window is empty: at least the current frame is needed")
+    frames = [reference[min(k, len(reference) - 1)] for k in future_offsets]
+    bodies = [_frame_bodies(f) for f in frames]
+    idx = TRACKED_BODY_INDICES
+    body_pos = np.stack([b[0][idx] for b in bodies])
+    body_quat = np.stack([b[1][idx] for b in bodies])
+    now = reference[0]
+    if now.body_lin_vel is not None and now.body_ang_vel is not None:
+        lin, ang = np.asarray(now.body_lin_vel)[idx], np.asarray(now.body_ang_vel)[idx]
+    else:
+        lin, ang = _finite_difference_body_velocity(reference, idx)
+    return ReferenceWindow(
+        joint_pos=np.stack([f.joint_pos for f in frames])[None],
+        joint_vel=np.stack([f.joint_vel for f in frames])[None],
+        root_pos=np.stack([f.root_pos for f in frames])[None],
+        root_quat=np.stack([f.root_quat for f in frames])[None],
+        root_lin_vel=np.stack([f.root_lin_vel for f in frames])[None],
+        body_pos=body_pos[None],
+        body_quat=body_quat[None],
+        body_lin_vel=lin[None],
+        body_ang_vel=ang[None],
+    )
+
+
+def _finite_difference_body_velocity(reference: list[ReferenceFrame], idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Key-body velocities from the first two frames of the window (zero when only one frame is known)."""
+    from omniclone import rotations as rot
+
+    if len(reference) < 2:
+        return np.zeros((len(idx), 3)), np.zeros((len(idx), 3))
+    p0, q0 = _frame_bodies(reference[0])
+    p1, q1 = _frame_bodies(reference[1])
+    lin = (p1[idx] - p0[idx]) / POLICY_DT
+    ang = rot.quat_to_axis_angle(rot.quat_mul(q1[idx], rot.quat_conj(q0[idx]))) / POLICY_DT
+    return lin, ang
+
+
+def observation_from_state(
+    layout: ObservationLayout, state: RobotState, reference: list[ReferenceFrame], last_action: np.ndarray
+) -> np.ndarray:
+    """The observation (layout.size,) float32 of one robot state, as the ONNX policy takes it."""
+    robot = robot_inputs_from_state(state, privileged=layout.kind == "teacher")
+    ref = reference_window(reference, layout.future_offsets)
+    obs = build_observation(layout, robot, ref, np.asarray(last_action, dtype=np.float64)[None])
+    return obs[0].astype(np.float32)

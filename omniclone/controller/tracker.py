@@ -1,0 +1,69 @@
+"""`TrackerController`: an exported tracker policy behind the `Controller` interface, at 50 Hz.
+
+Every 50 Hz loop (teleop server, LeRobot robot, VLA bridge, OmniBench runner) can run a
+checkpoint through this class: it builds the observation of the policy's kind from the
+`RobotState` and the reference window, runs the ONNX policy, and turns raw actions into PD
+targets (default pose + action scale x action, as the mjlab action term does in training).
+A non-finite policy output is counted and the last good targets are held.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from omniclone.controller.base import TrackerAction
+from omniclone.controller.observations import observation_from_state
+from omniclone.controller.onnx_policy import OnnxPolicy
+from omniclone.embodiment.g1 import ACTION_SCALE, DEFAULT_JOINT_POS, NUM_JOINTS
+from omniclone.embodiment.state import RobotState
+from omniclone.motion.frame import ReferenceFrame
+
+DEFAULT_TRACKER_ASSET = "student.onnx"
+
+
+class TrackerController:
+    """Runs a tracker policy (teacher or student ONNX) as a `Controller`."""
+
+    def __init__(self, policy: OnnxPolicy | str | Path) -> None:
+        self.policy = policy if isinstance(policy, OnnxPolicy) else OnnxPolicy(policy)
+        self.layout = self.policy.layout
+        self.horizon = self.layout.horizon
+        self.bad_outputs = 0  # policy outputs dropped for holding NaN/inf
+        self._last_action = np.zeros(NUM_JOINTS)
+        self._last_targets = DEFAULT_JOINT_POS.copy()
+
+    def reset(self, state: RobotState, reference: list[ReferenceFrame]) -> None:
+        """Start an episode: no previous action, hold the current joint angles until the first `act`."""
+        self._last_action = np.zeros(NUM_JOINTS)
+        self._last_targets = np.asarray(state.joint_pos, dtype=np.float64).copy()
+
+    def observation(self, state: RobotState, reference: list[ReferenceFrame]) -> np.ndarray:
+        """The observation the policy sees for this state (float32, layout order)."""
+        return observation_from_state(self.layout, state, reference, self._last_action)
+
+    def act(self, state: RobotState, reference: list[ReferenceFrame]) -> TrackerAction:
+        action = np.asarray(self.policy(self.observation(state, reference)), dtype=np.float64)
+        frame = reference[0]
+        if not np.all(np.isfinite(action)):
+            self.bad_outputs += 1
+            return TrackerAction(self._last_targets.copy(), raw_action=self._last_action.copy(), head_targets=frame.head_pos, hand_targets=frame.hand_pos)
+        targets = DEFAULT_JOINT_POS + ACTION_SCALE * action
+        self._last_action = action
+        self._last_targets = targets
+        return TrackerAction(targets, raw_action=action.copy(), head_targets=frame.head_pos, hand_targets=frame.hand_pos)
+
+
+def default_tracker_path() -> Path:
+    """The ONNX file of the default low-level controller shipped inside the package."""
+    return Path(str(resources.files("omniclone.assets") / "tracker" / DEFAULT_TRACKER_ASSET))
+
+
+def default_tracker() -> TrackerController:
+    """The default low-level controller of the simulated robot: the student shipped with OmniClone."""
+    path = default_tracker_path()
+    if not path.is_file():
+        raise FileNotFoundError(f"the default tracker is missing from the package ({path}); reinstall omniclone")
+    return TrackerController(path)
