@@ -26,7 +26,11 @@ from omniclone.train.command import MotionLibraryCommandCfg
 from omniclone.train.randomization import RandomizedJointPositionActionCfg, domain_randomization_events
 
 FEET_SENSOR = "feet_ground_contact"
-MIN_AIR_TIME_S = 0.1
+# Reset perturbations (BeyondMimic's pose noise; root velocity and joint noise scaled down from mjlab's
+# +-0.5 m/s, +-0.52 rad/s and +-0.1 rad, which knock a young policy over within half a second).
+RESET_VELOCITY_SCALE = 0.2
+RESET_JOINT_RANGE = (-0.05, 0.05)
+MIN_AIR_TIME_S = 0.05
 
 # name: (function, weight, params) - the paper's weights.
 REWARD_TERMS: dict[str, tuple] = {
@@ -79,8 +83,8 @@ def tracker_env_cfg(
             resampling_time_range=base.resampling_time_range,
             debug_vis=base.debug_vis,
             pose_range=dict(base.pose_range),
-            velocity_range=dict(base.velocity_range),
-            joint_position_range=base.joint_position_range,
+            velocity_range={k: (RESET_VELOCITY_SCALE * lo, RESET_VELOCITY_SCALE * hi) for k, (lo, hi) in base.velocity_range.items()},
+            joint_position_range=RESET_JOINT_RANGE if not play else base.joint_position_range,
             sampling_mode="start" if play else "adaptive",
             body_names=TRACKED_BODIES,
             future_offsets=tuple(future_offsets),

@@ -24,6 +24,26 @@ FALL_HEIGHT_ERROR_M = 0.25
 FAIL_MEAN_ERROR_M = 0.5
 
 
+def build_policy_model(stage: str, architecture: str = "transformer", future_offsets: tuple[int, ...] = DEFAULT_FUTURE_OFFSETS):
+    """A freshly initialised policy network (teacher actor or student) as the training configs build it."""
+    from dataclasses import asdict
+
+    import torch
+    from rsl_rl.utils import resolve_callable
+    from tensordict import TensorDict
+
+    from omniclone.train.rl_cfg import model_cfg, strip_unset_model_options
+
+    layout = layout_for(stage, tuple(future_offsets))
+    cfg = asdict(model_cfg(stage, architecture, tuple(future_offsets), stochastic=True))
+    strip_unset_model_options(cfg)
+    cls = resolve_callable(cfg.pop("class_name"))
+    obs = TensorDict({stage: torch.zeros(1, layout.size)}, batch_size=[1])
+    model = cls(obs, {stage: [stage]}, stage, 29, **cfg)
+    model.eval()
+    return model
+
+
 def export_checkpoint_onnx(
     checkpoint: str | Path,
     out: str | Path,
@@ -34,12 +54,6 @@ def export_checkpoint_onnx(
 ) -> Path:
     """Export the policy of an rsl_rl checkpoint (teacher actor or student) to ONNX with metadata."""
     import torch
-    from rsl_rl.utils import resolve_callable
-    from tensordict import TensorDict
-
-    from dataclasses import asdict
-
-    from omniclone.train.rl_cfg import model_cfg, strip_unset_model_options
 
     saved = torch.load(str(checkpoint), map_location="cpu", weights_only=False)
     if stage is None:
@@ -47,15 +61,9 @@ def export_checkpoint_onnx(
     key = "student_state_dict" if stage == "student" else "actor_state_dict"
     if key not in saved:
         raise ValueError(f"{checkpoint}: no {key} (is it a {stage} checkpoint?)")
-    layout = layout_for(stage, tuple(future_offsets))
-    cfg = asdict(model_cfg(stage, architecture, tuple(future_offsets), stochastic=True))
-    strip_unset_model_options(cfg)
-    cls = resolve_callable(cfg.pop("class_name"))
-    obs = TensorDict({stage: torch.zeros(1, layout.size)}, batch_size=[1])
-    model = cls(obs, {stage: [stage]}, stage, 29, **cfg)
+    model = build_policy_model(stage, architecture, future_offsets)
     model.load_state_dict(saved[key])
-    model.eval()
-    meta = policy_metadata(layout, architecture, {"iteration": int(saved.get("iter", 0)), "checkpoint": Path(checkpoint).name})
+    meta = policy_metadata(layout_for(stage, tuple(future_offsets)), architecture, {"iteration": int(saved.get("iter", 0)), "checkpoint": Path(checkpoint).name})
     return export_policy_onnx(model, out, meta, fp16_weights=fp16_weights)
 
 

@@ -33,7 +33,7 @@ class TransformerModelCfg(RslRlModelCfg):
     hidden_dims: tuple[int, ...] = (256, 128)
 
 
-def model_cfg(kind: str, architecture: str, future_offsets: tuple[int, ...], stochastic: bool, init_std: float = 0.6) -> RslRlModelCfg:
+def model_cfg(kind: str, architecture: str, future_offsets: tuple[int, ...], stochastic: bool, init_std: float = 0.3) -> RslRlModelCfg:
     """The config of one network reading the `kind` observation group (teacher or student)."""
     if architecture not in ARCHITECTURES:
         raise ValueError(f"architecture must be one of {ARCHITECTURES}, got {architecture!r}")
@@ -71,7 +71,7 @@ def teacher_ppo_cfg(architecture: str = "transformer", future_offsets: tuple[int
             entropy_coef=0.005,
             num_learning_epochs=5,
             num_mini_batches=4,
-            learning_rate=5.0e-4,
+            learning_rate=1.0e-3,
             schedule="adaptive",
             gamma=0.99,
             lam=0.95,

@@ -1,0 +1,87 @@
+"""Tracker policy latency, batch 1, onnxruntime on one CPU core: student (transformer), its MLP variant, the teacher.
+
+Goal (tracker issue): student p99 <= 1 ms. Also the whole `TrackerController.act` (observation
+building with numpy + policy) for the student, which is what a 50 Hz loop pays.
+"""
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from _report import verdict, write_section  # noqa: E402
+from omniclone.controller.export import export_policy_onnx, policy_metadata  # noqa: E402
+from omniclone.controller.models import count_parameters  # noqa: E402
+from omniclone.controller.observations import layout_for  # noqa: E402
+from omniclone.controller.onnx_policy import OnnxPolicy  # noqa: E402
+from omniclone.controller.tracker import TrackerController  # noqa: E402
+from omniclone.sim import G1Sim, G1SimConfig  # noqa: E402
+from omniclone.train.evaluate import build_policy_model  # noqa: E402
+
+GOAL_P99_MS = 1.0
+RUNS = 3000
+
+
+def percentiles(fn, runs: int = RUNS) -> tuple[float, float]:
+    for _ in range(200):
+        fn()
+    times = np.empty(runs)
+    for i in range(runs):
+        t = time.perf_counter()
+        fn()
+        times[i] = time.perf_counter() - t
+    return float(np.percentile(times, 50) * 1e3), float(np.percentile(times, 99) * 1e3)
+
+
+def main() -> None:
+    rows = []
+    tmp = Path(tempfile.mkdtemp())
+    rng = np.random.default_rng(0)
+    paths = {}
+    for name, kind, arch in (("student (transformer)", "student", "transformer"), ("student MLP variant", "student", "mlp"), ("teacher (transformer)", "teacher", "transformer")):
+        model = build_policy_model(kind, arch)
+        layout = layout_for(kind)
+        path = export_policy_onnx(model, tmp / f"{kind}_{arch}.onnx", policy_metadata(layout, arch))
+        paths[(kind, arch)] = path
+        policy = OnnxPolicy(path, threads=1)
+        x = rng.normal(size=layout.size).astype(np.float32)
+        p50, p99 = percentiles(lambda: policy(x))
+        rows.append((name, count_parameters(model), path.stat().st_size / 1e6, p50, p99))
+        print(f"{name:24s} {count_parameters(model) / 1e6:5.2f} M params  p50 {p50:.3f} ms  p99 {p99:.3f} ms")
+    controller = TrackerController(paths[("student", "transformer")])
+    clip = _standing_clip()
+    state = G1Sim(G1SimConfig(with_head=False)).reset(clip.frame(0))
+    window = [clip.frame(k, with_bodies=False) for k in range(controller.horizon + 1)]  # as a stream delivers frames: FK inside
+    controller.reset(state, window)
+    c50, c99 = percentiles(lambda: controller.act(state, window), runs=1000)
+    print(f"TrackerController.act (student, FK of 9 frames + observation + policy): p50 {c50:.3f} ms  p99 {c99:.3f} ms")
+    lines = [
+        "| policy (batch 1, 1 thread) | parameters | ONNX fp32 | p50 | p99 | goal p99 |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, n, mb, p50, p99 in rows:
+        goal = f"<= {GOAL_P99_MS:g} ms: {verdict(p99, GOAL_P99_MS, higher_is_better=False)}" if name.startswith("student") else "-"
+        lines.append(f"| {name} | {n / 1e6:.2f} M | {mb:.1f} MB | {p50:.3f} ms | {p99:.3f} ms | {goal} |")
+    lines.append(f"| `TrackerController.act`, student (reference FK + observation + policy) | | | {c50:.3f} ms | {c99:.3f} ms | - |")
+    body = "\n".join(lines) + (
+        "\n\nonnxruntime CPU provider, `intra_op_num_threads=1`, sequential execution, OMP_NUM_THREADS=1; "
+        f"{RUNS} calls after 200 warm-up calls. The MLP variant (512-256-128, ELU) reads the same student observation."
+    )
+    write_section("tracker_inference_latency", "Tracker policy latency (batch 1, one core)", body)
+
+
+def _standing_clip():
+    from omniclone.embodiment import DEFAULT_JOINT_POS, DEFAULT_ROOT_HEIGHT
+    from omniclone.motion import MotionClip
+
+    n = 20
+    return MotionClip(50.0, np.tile([0.0, 0.0, DEFAULT_ROOT_HEIGHT], (n, 1)), np.tile([1.0, 0, 0, 0], (n, 1)), np.tile(DEFAULT_JOINT_POS, (n, 1)))
+
+
+if __name__ == "__main__":
+    main()
