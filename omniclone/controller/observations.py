@@ -229,30 +229,39 @@ def robot_inputs_from_state(state: RobotState, privileged: bool) -> RobotInputs:
     return inputs
 
 
-def _frame_bodies(frame: ReferenceFrame) -> tuple[np.ndarray, np.ndarray]:
-    """All 30 link poses of a reference frame, by FK when the source sent none."""
-    if frame.body_pos is not None and frame.body_quat is not None:
-        return np.asarray(frame.body_pos), np.asarray(frame.body_quat)
+def complete_bodies(frames: list[ReferenceFrame]) -> list[ReferenceFrame]:
+    """The frames with link poses: those a source sent without are completed by one batched FK (new objects)."""
+    missing = [i for i, f in enumerate(frames) if f.body_pos is None or f.body_quat is None]
+    if not missing:
+        return list(frames)
+    from dataclasses import replace
+
     from omniclone.embodiment.kinematics import g1_kinematics
 
-    pos, quat = g1_kinematics().fk(frame.root_pos[None], frame.root_quat[None], frame.joint_pos[None])
-    return pos[0], quat[0]
+    pos, quat = g1_kinematics().fk(
+        np.stack([frames[i].root_pos for i in missing]), np.stack([frames[i].root_quat for i in missing]), np.stack([frames[i].joint_pos for i in missing])
+    )
+    out = list(frames)
+    for k, i in enumerate(missing):
+        out[i] = replace(frames[i], body_pos=pos[k], body_quat=quat[k])
+    return out
 
 
 def reference_window(reference: list[ReferenceFrame], future_offsets: tuple[int, ...]) -> ReferenceWindow:
     """A batch of one from a controller's reference list ([0] now, [k] k steps ahead; short lists repeat their last frame)."""
     if not reference:
         raise ValueError("the reference window is empty: at least the current frame is needed")
-    frames = [reference[min(k, len(reference) - 1)] for k in future_offsets]
-    bodies = [_frame_bodies(f) for f in frames]
+    picks = sorted({min(k, len(reference) - 1) for k in (*future_offsets, 0, 1)})
+    completed = dict(zip(picks, complete_bodies([reference[i] for i in picks])))
+    frames = [completed[min(k, len(reference) - 1)] for k in future_offsets]
     idx = TRACKED_BODY_INDICES
-    body_pos = np.stack([b[0][idx] for b in bodies])
-    body_quat = np.stack([b[1][idx] for b in bodies])
-    now = reference[0]
+    body_pos = np.stack([np.asarray(f.body_pos)[idx] for f in frames])
+    body_quat = np.stack([np.asarray(f.body_quat)[idx] for f in frames])
+    now = completed[0]
     if now.body_lin_vel is not None and now.body_ang_vel is not None:
         lin, ang = np.asarray(now.body_lin_vel)[idx], np.asarray(now.body_ang_vel)[idx]
     else:
-        lin, ang = _finite_difference_body_velocity(reference, idx)
+        lin, ang = _finite_difference_body_velocity(now, completed.get(1), idx)
     return ReferenceWindow(
         joint_pos=np.stack([f.joint_pos for f in frames])[None],
         joint_vel=np.stack([f.joint_vel for f in frames])[None],
@@ -266,16 +275,14 @@ def reference_window(reference: list[ReferenceFrame], future_offsets: tuple[int,
     )
 
 
-def _finite_difference_body_velocity(reference: list[ReferenceFrame], idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Key-body velocities from the first two frames of the window (zero when only one frame is known)."""
+def _finite_difference_body_velocity(now: ReferenceFrame, nxt: ReferenceFrame | None, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Key-body velocities from the current and next frame (zero when only one frame is known)."""
     from omniclone import rotations as rot
 
-    if len(reference) < 2:
+    if nxt is None or nxt is now:
         return np.zeros((len(idx), 3)), np.zeros((len(idx), 3))
-    p0, q0 = _frame_bodies(reference[0])
-    p1, q1 = _frame_bodies(reference[1])
-    lin = (p1[idx] - p0[idx]) / POLICY_DT
-    ang = rot.quat_to_axis_angle(rot.quat_mul(q1[idx], rot.quat_conj(q0[idx]))) / POLICY_DT
+    lin = (np.asarray(nxt.body_pos)[idx] - np.asarray(now.body_pos)[idx]) / POLICY_DT
+    ang = rot.quat_to_axis_angle(rot.quat_mul(np.asarray(nxt.body_quat)[idx], rot.quat_conj(np.asarray(now.body_quat)[idx]))) / POLICY_DT
     return lin, ang
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from omniclone.controller.base import TrackerAction
-from omniclone.controller.observations import observation_from_state
+from omniclone.controller.observations import complete_bodies, observation_from_state
 from omniclone.controller.onnx_policy import OnnxPolicy
 from omniclone.embodiment.g1 import ACTION_SCALE, DEFAULT_JOINT_POS, NUM_JOINTS
 from omniclone.embodiment.state import RobotState
@@ -34,6 +34,29 @@ class TrackerController:
         self.bad_outputs = 0  # policy outputs dropped for holding NaN/inf
         self._last_action = np.zeros(NUM_JOINTS)
         self._last_targets = DEFAULT_JOINT_POS.copy()
+        self._completed: dict[int, tuple[ReferenceFrame, ReferenceFrame]] = {}  # id -> (frame, frame with link poses)
+
+    def _with_bodies(self, reference: list[ReferenceFrame]) -> list[ReferenceFrame]:
+        """The window with link poses, reusing the FK of frames seen in earlier steps (a window slides by one)."""
+        out: list[ReferenceFrame | None] = []
+        todo = []
+        for i, f in enumerate(reference):
+            hit = self._completed.get(id(f))
+            if f.body_pos is not None and f.body_quat is not None:
+                out.append(f)
+            elif hit is not None and hit[0] is f:
+                out.append(hit[1])
+            else:
+                out.append(None)
+                todo.append(i)
+        if todo:
+            for i, done in zip(todo, complete_bodies([reference[i] for i in todo])):
+                out[i] = done
+                self._completed[id(reference[i])] = (reference[i], done)
+            if len(self._completed) > 4 * (self.horizon + 1):
+                live = {id(f) for f in reference}
+                self._completed = {k: v for k, v in self._completed.items() if k in live}
+        return out  # type: ignore[return-value]
 
     def reset(self, state: RobotState, reference: list[ReferenceFrame]) -> None:
         """Start an episode: no previous action, hold the current joint angles until the first `act`."""
@@ -42,7 +65,7 @@ class TrackerController:
 
     def observation(self, state: RobotState, reference: list[ReferenceFrame]) -> np.ndarray:
         """The observation the policy sees for this state (float32, layout order)."""
-        return observation_from_state(self.layout, state, reference, self._last_action)
+        return observation_from_state(self.layout, state, self._with_bodies(reference), self._last_action)
 
     def act(self, state: RobotState, reference: list[ReferenceFrame]) -> TrackerAction:
         action = np.asarray(self.policy(self.observation(state, reference)), dtype=np.float64)

@@ -51,6 +51,7 @@ def export_checkpoint_onnx(
     architecture: str = "transformer",
     future_offsets: tuple[int, ...] = DEFAULT_FUTURE_OFFSETS,
     fp16_weights: bool = False,
+    extra_metadata: dict | None = None,
 ) -> Path:
     """Export the policy of an rsl_rl checkpoint (teacher actor or student) to ONNX with metadata."""
     import torch
@@ -63,7 +64,8 @@ def export_checkpoint_onnx(
         raise ValueError(f"{checkpoint}: no {key} (is it a {stage} checkpoint?)")
     model = build_policy_model(stage, architecture, future_offsets)
     model.load_state_dict(saved[key])
-    meta = policy_metadata(layout_for(stage, tuple(future_offsets)), architecture, {"iteration": int(saved.get("iter", 0)), "checkpoint": Path(checkpoint).name})
+    extra = {"iteration": int(saved.get("iter", 0)), "checkpoint": Path(checkpoint).name, **(extra_metadata or {})}
+    meta = policy_metadata(layout_for(stage, tuple(future_offsets)), architecture, extra)
     return export_policy_onnx(model, out, meta, fp16_weights=fp16_weights)
 
 

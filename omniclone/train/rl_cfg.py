@@ -16,6 +16,8 @@ from omniclone.controller.models import STUDENT_SPEC, TEACHER_SPEC, TransformerS
 from omniclone.controller.observations import DEFAULT_FUTURE_OFFSETS, layout_for
 
 TRANSFORMER_CLASS = "omniclone.controller.models:TransformerModel"
+# What both runners share: rollout length, checkpoint interval, tensorboard logging, no uploads.
+RUNNER_DEFAULTS = dict(num_steps_per_env=24, save_interval=100, logger="tensorboard", upload_model=False)
 ARCHITECTURES = ("transformer", "mlp")
 MLP_HIDDEN_DIMS = (512, 256, 128)
 
@@ -79,12 +81,9 @@ def teacher_ppo_cfg(architecture: str = "transformer", future_offsets: tuple[int
             max_grad_norm=1.0,
         ),
         obs_groups={"actor": ("teacher",), "critic": ("teacher",)},
-        num_steps_per_env=24,
         max_iterations=max_iterations,
-        save_interval=100,
         experiment_name="omniclone_teacher",
-        logger="tensorboard",
-        upload_model=False,
+        **RUNNER_DEFAULTS,
     )
 
 
@@ -122,13 +121,10 @@ def student_distillation_cfg(
         student=model_cfg("student", architecture, future_offsets, stochastic=True, init_std=0.05),
         teacher=model_cfg("teacher", teacher_architecture, future_offsets, stochastic=True),
         obs_groups={"student": ("student",), "teacher": ("teacher",)},
-        num_steps_per_env=24,
         max_iterations=max_iterations,
-        save_interval=100,
         experiment_name="omniclone_student",
-        logger="tensorboard",
-        upload_model=False,
         teacher_checkpoint=teacher_checkpoint,
+        **RUNNER_DEFAULTS,
     )
 
 

@@ -115,6 +115,13 @@ class _TrackerRunnerMixin:
 
     stage: str = "teacher"
 
+    def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu", registry_name: str | None = None) -> None:
+        for key in MODEL_KEYS:
+            if key in train_cfg:
+                strip_unset_model_options(train_cfg[key])
+        super().__init__(env, train_cfg, log_dir, device)
+        self._use_progress_logger()
+
     def _use_progress_logger(self) -> None:
         old = self.logger
         self.logger = ProgressLogger(
@@ -172,13 +179,6 @@ class TeacherRunner(_TrackerRunnerMixin, MjlabOnPolicyRunner):
 
     stage = "teacher"
 
-    def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu", registry_name: str | None = None) -> None:
-        for key in MODEL_KEYS:
-            if key in train_cfg:
-                strip_unset_model_options(train_cfg[key])
-        super().__init__(env, train_cfg, log_dir, device)
-        self._use_progress_logger()
-
 
 class StudentRunner(_TrackerRunnerMixin, DistillationRunner):
     """DAgger distillation of the teacher into the deployable student."""
@@ -186,12 +186,8 @@ class StudentRunner(_TrackerRunnerMixin, DistillationRunner):
     stage = "student"
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu", registry_name: str | None = None) -> None:
-        for key in MODEL_KEYS:
-            if key in train_cfg:
-                strip_unset_model_options(train_cfg[key])
         teacher = train_cfg.get("teacher_checkpoint") or ""
-        super().__init__(env, train_cfg, log_dir, device)
-        self._use_progress_logger()
+        super().__init__(env, train_cfg, log_dir, device, registry_name)
         if teacher:
             if not Path(teacher).is_file():
                 raise FileNotFoundError(f"teacher checkpoint {teacher} does not exist")
