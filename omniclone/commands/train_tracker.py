@@ -78,23 +78,13 @@ def _run(args) -> int:
     from omniclone.train.launch import TrainTrackerOptions, train_tracker
 
     gpus = _gpus(args.gpus)
+    same_name = ("stage", "teacher", "teacher_architecture", "num_envs", "device", "iterations", "architecture", "log_root",
+                 "run_name", "resume", "seed", "save_interval", "max_minutes")
     opts = TrainTrackerOptions(
         motion=args.recipe,
-        stage=args.stage,
-        teacher=args.teacher,
-        teacher_architecture=args.teacher_architecture,
-        num_envs=args.num_envs,
-        device=args.device,
         gpus=gpus if isinstance(gpus, tuple) else (0,),
-        iterations=args.iterations,
-        architecture=args.architecture,
-        log_root=args.log_root,
-        run_name=args.run_name,
-        resume=args.resume,
-        seed=args.seed,
         randomize=not args.no_randomization,
-        save_interval=args.save_interval,
-        max_minutes=args.max_minutes,
+        **{name: getattr(args, name) for name in same_name},
     )
     if gpus == "all":
         opts.gpus = ()

@@ -72,3 +72,25 @@ def test_tasks_are_registered_with_mjlab():
 
     assert TEACHER_TASK in list_tasks() and STUDENT_TASK in list_tasks()
     assert load_runner_cls(STUDENT_TASK).__name__ == "StudentRunner"
+
+
+def test_checkpoint_export_reproduces_the_runs_onnx(teacher_run, tmp_path):
+    import numpy as np
+
+    from omniclone.controller.onnx_policy import OnnxPolicy
+    from omniclone.train.evaluate import export_checkpoint_onnx
+
+    path = export_checkpoint_onnx(teacher_run / "model_1.pt", tmp_path / "t.onnx")
+    x = np.random.default_rng(0).normal(size=(3, 1311)).astype(np.float32)
+    np.testing.assert_allclose(OnnxPolicy(path)(x), OnnxPolicy(teacher_run / "teacher.onnx")(x), atol=1e-6)
+    assert read_metadata(path)["iteration"] == 1
+
+
+def test_g1sim_evaluation_of_the_hold_baseline_on_a_standing_clip():
+    from omniclone.controller.base import HoldController
+    from omniclone.train.evaluate import evaluate_in_g1sim
+    from tests.train.conftest import standing_clip
+
+    result = evaluate_in_g1sim(HoldController(), standing_clip(), seconds=4.0)
+    assert result.failed and 0.5 < result.seconds < 3.0  # PD to the default pose falls over within seconds
+    assert result.mpjpe_mm > result.mpjpe_root_relative_mm > 10.0

@@ -1,0 +1,33 @@
+"""The shipped default tracker: a student ONNX inside the package that loads, checks out and drives G1Sim."""
+
+import numpy as np
+
+from omniclone.controller.base import Controller
+from omniclone.controller.export import read_metadata
+from omniclone.controller.tracker import TrackerController, default_tracker, default_tracker_path
+from omniclone.sim import G1Sim, G1SimConfig
+from tests.helpers import swaying_clip
+
+
+def test_the_default_tracker_is_a_small_student_inside_the_package():
+    path = default_tracker_path()
+    assert path.is_file() and path.stat().st_size < 8_000_000
+    meta = read_metadata(path)
+    assert meta["kind"] == "student" and meta["architecture"] == "transformer" and meta["weights"] == "float16"
+    assert "training" in meta and meta["training"]["recipe"]
+
+
+def test_default_tracker_runs_at_50_hz_in_g1sim():
+    controller = default_tracker()
+    assert isinstance(controller, TrackerController) and isinstance(controller, Controller)
+    clip = swaying_clip(seconds=1.0)
+    sim = G1Sim(G1SimConfig(with_head=False))
+    state = sim.reset(clip.frame(0))
+    controller.reset(state, [clip.frame(0)])
+    for i in range(10):
+        window = [clip.frame(min(i + k, clip.num_frames - 1), with_bodies=False) for k in range(controller.horizon + 1)]
+        action = controller.act(state, window)
+        assert np.all(np.isfinite(action.joint_targets))
+        sim.step(action.joint_targets)
+        state = sim.state()
+    assert controller.bad_outputs == 0 and state.root_pos[2] > 0.5
