@@ -63,4 +63,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # Run the imported module's main, so `python -m omniclone.cli` catches the same CommandError the jobs raise.
+    from omniclone.cli import main as _main
+
+    sys.exit(_main())

@@ -5,7 +5,9 @@
     replay              the reference's joint angles as PD targets (no balance)
     twist2:PATH.onnx    TWIST2's general motion tracker in its own scene (1 kHz physics, its gains)
     holosoma:PATH.onnx  holosoma's whole-body tracker (tracks its own embedded motion)
-    tracker:PATH        an OmniClone tracker checkpoint (torch or ONNX) via omniclone.controller.TrackerController
+    default             OmniClone's shipped default tracker (omniclone.controller.default_tracker)
+    tracker:PATH        an OmniClone tracker: an exported .onnx (run directly) or an rsl_rl .pt checkpoint
+                        (`omniclone bench run` exports it to ONNX first)
     PATH.onnx / PATH.pt the same, when the file carries OmniClone metadata
 """
 
@@ -40,7 +42,7 @@ class PolicySpec:
         return _BUILDERS[self.kind](self)
 
 
-def _bench_sim(model=None, decimation: int | None = None):
+def bench_sim(model=None, decimation: int | None = None):
     from omniclone.embodiment.timing import DECIMATION
     from omniclone.sim import G1Sim, G1SimConfig
 
@@ -49,47 +51,46 @@ def _bench_sim(model=None, decimation: int | None = None):
 
 
 def _oracle(spec: PolicySpec) -> PolicyRuntime:
-    return PolicyRuntime(_bench_sim(), None)
+    return PolicyRuntime(bench_sim(), None)
 
 
 def _hold(spec: PolicySpec) -> PolicyRuntime:
     from omniclone.controller.base import HoldController
 
-    return PolicyRuntime(_bench_sim(), HoldController())
+    return PolicyRuntime(bench_sim(), HoldController())
 
 
 def _replay(spec: PolicySpec) -> PolicyRuntime:
     from omniclone.controller.base import JointReplayController
 
-    return PolicyRuntime(_bench_sim(), JointReplayController())
+    return PolicyRuntime(bench_sim(), JointReplayController())
 
 
 def _twist2(spec: PolicySpec) -> PolicyRuntime:
     from omniclone.bench.adapters.twist2 import DECIMATION, Twist2Controller, twist2_model
 
     controller = Twist2Controller(spec.path, lookahead=int(spec.options.get("lookahead", 1)))
-    return PolicyRuntime(_bench_sim(twist2_model(), DECIMATION), controller)
+    return PolicyRuntime(bench_sim(twist2_model(), DECIMATION), controller)
 
 
 def _holosoma(spec: PolicySpec) -> PolicyRuntime:
     from omniclone.bench.adapters.holosoma import HolosomaController
 
-    return PolicyRuntime(_bench_sim(), HolosomaController(spec.path))
+    return PolicyRuntime(bench_sim(), HolosomaController(spec.path))
 
 
 def _tracker(spec: PolicySpec) -> PolicyRuntime:
-    try:
-        from omniclone.controller import TrackerController  # built by the tracker issue
-    except ImportError as exc:
-        raise PolicySpecError(
-            f"{spec.spec}: OmniClone tracker checkpoints need omniclone.controller.TrackerController, "
-            f"which this build does not have yet ({exc}); run baselines (oracle, hold, twist2:, holosoma:) meanwhile"
-        ) from exc
-    loader = getattr(TrackerController, "from_checkpoint", None)
-    controller = loader(spec.path) if loader is not None else TrackerController(spec.path)
-    if not isinstance(controller, Controller):
-        raise PolicySpecError(f"{spec.spec}: TrackerController does not implement the Controller protocol")
-    return PolicyRuntime(_bench_sim(), controller)
+    from omniclone.controller.tracker import TrackerController
+
+    if Path(spec.path).suffix != ".onnx":
+        raise PolicySpecError(f"{spec.spec}: the runner takes exported trackers (.onnx); `omniclone bench run` exports .pt checkpoints first")
+    return PolicyRuntime(bench_sim(), TrackerController(spec.path))
+
+
+def _default_tracker(spec: PolicySpec) -> PolicyRuntime:
+    from omniclone.controller.tracker import default_tracker
+
+    return PolicyRuntime(bench_sim(), default_tracker())
 
 
 _BUILDERS: dict[str, Callable[[PolicySpec], PolicyRuntime]] = {
@@ -99,6 +100,7 @@ _BUILDERS: dict[str, Callable[[PolicySpec], PolicyRuntime]] = {
     "twist2": _twist2,
     "holosoma": _holosoma,
     "tracker": _tracker,
+    "default": _default_tracker,
 }
 _NEEDS_PATH = {"twist2", "holosoma", "tracker"}
 

@@ -20,10 +20,10 @@ class OmniCloneG1Config(RobotConfig):
     backend: str = "sim"
     # The unitree back-end's settings (--robot.unitree.interface=eth0, --robot.unitree.startup_s=3, ...).
     unitree: UnitreeBackendConfig = field(default_factory=UnitreeBackendConfig)
-    # Low-level controller: "auto" (the shipped tracker when installed, else joint_replay),
-    # "tracker", "joint_replay" (reference joints as PD targets, no balance) or "hold".
+    # Low-level controller: "auto" or "tracker" (OmniClone's transformer tracker: the shipped policy, or
+    # `checkpoint`), "joint_replay" (reference joints as PD targets, no balance) or "hold".
     controller: str = "auto"
-    # Tracker policy file to load instead of the shipped one (needs controller=auto|tracker).
+    # Exported tracker (.onnx) to load instead of the shipped one (needs controller=auto|tracker).
     checkpoint: str | None = None
     # Head camera of the sim back-end: "render" (MuJoCo, 480x640), "synthetic" (frames encoding their
     # capture time, for synchronisation checks) or "none".

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 
 def register(subparsers) -> None:
@@ -40,7 +41,7 @@ def register(subparsers) -> None:
     run = sub.add_parser(
         "run",
         help="track every clip of a suite with each policy in G1Sim; resumable",
-        description="Policy specs: oracle, hold, replay, twist2:PATH.onnx, holosoma:PATH.onnx, tracker:PATH (or a checkpoint path).",
+        description="Policy specs: oracle, hold, replay, default (the shipped tracker), twist2:PATH.onnx, holosoma:PATH.onnx, tracker:PATH.onnx|PATH.pt (or a checkpoint path).",
     )
     run.add_argument("--suite", required=True)
     run.add_argument("--policy", action="append", required=True, metavar="SPEC", help="policy spec (repeat for several)")
@@ -139,6 +140,26 @@ def _stats(args: argparse.Namespace) -> int:
     return 0
 
 
+def _exported(spec, out: Path):
+    """A tracker .pt checkpoint as the ONNX the runner loads (exported once into the results folder)."""
+    from dataclasses import replace
+
+    from omniclone.cli import CommandError
+
+    if spec.kind != "tracker" or Path(spec.path).suffix == ".onnx":
+        return spec
+    from omniclone.train.evaluate import export_checkpoint_onnx
+
+    target = out / "exported" / f"{spec.name}.onnx"
+    if not target.is_file():
+        target.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            export_checkpoint_onnx(spec.path, target)
+        except (ValueError, KeyError, RuntimeError, OSError) as exc:
+            raise CommandError(f"{spec.path}: cannot export the tracker checkpoint to ONNX ({exc})") from exc
+    return replace(spec, path=str(target))
+
+
 def _run(args: argparse.Namespace) -> int:
     import time
 
@@ -154,6 +175,7 @@ def _run(args: argparse.Namespace) -> int:
         specs = unique_names([parse_policy(s) for s in args.policy])
     except PolicySpecError as exc:
         raise CommandError(str(exc)) from exc
+    specs = [_exported(s, Path(args.out)) for s in specs]
     bar = tqdm(total=0, unit="episode", desc="bench run")
 
     def progress(done: int, total: int, result) -> None:

@@ -44,7 +44,7 @@ def register(subparsers) -> None:
     )
     rp.add_argument("root", metavar="DIR", help="dataset folder")
     rp.add_argument("--episode", type=int, required=True, help="episode index")
-    rp.add_argument("--controller", default="auto", help="auto (tracker when installed) | tracker | joint_replay | hold")
+    rp.add_argument("--controller", default="auto", help="auto (= tracker, the shipped policy or --checkpoint) | tracker | joint_replay | hold")
     rp.add_argument("--checkpoint", help="tracker policy file instead of the shipped one")
     rp.add_argument("--video", help="also write the replay, seen by the tracking camera, to this mp4")
     rp.add_argument("--json", help="write the report as JSON here")
@@ -98,7 +98,6 @@ def run_replay(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from omniclone.cli import CommandError
-    from omniclone.collect.controllers import ControllerUnavailable
     from omniclone.collect.replay import ReplayError, replay_episode
 
     bar = tqdm(unit="tick", leave=False)
@@ -110,7 +109,7 @@ def run_replay(args: argparse.Namespace) -> int:
     try:
         report = replay_episode(args.root, args.episode, controller=args.controller, checkpoint=args.checkpoint,
                                 video=args.video, progress=progress)
-    except (ReplayError, ControllerUnavailable, ValueError, FileNotFoundError) as exc:
+    except (ReplayError, ValueError, FileNotFoundError) as exc:
         raise CommandError(str(exc)) from exc
     finally:
         bar.close()

@@ -7,13 +7,15 @@ import importlib
 
 from omniclone.controller.base import Controller
 
-DEFAULT_CONTROLLER: str = "replay"
-# name -> "module:attribute" candidates, first importable wins (the tracker may live in either place).
+DEFAULT_CONTROLLER: str = "tracker"
+# name -> "module:attribute" of the factory; `tracker` without options is the shipped default policy,
+# `tracker` with `policy=PATH.onnx` another exported tracker.
 BUILTIN: dict[str, tuple[str, ...]] = {
     "replay": ("omniclone.controller.base:JointReplayController",),
     "hold": ("omniclone.controller.base:HoldController",),
-    "tracker": ("omniclone.controller:TrackerController", "omniclone.controller.tracker:TrackerController"),
+    "tracker": ("omniclone.controller.tracker:TrackerController",),
 }
+DEFAULT_TRACKER: str = "omniclone.controller.tracker:default_tracker"
 
 
 def parse_options(pairs: list[str] | None) -> dict[str, object]:
@@ -40,6 +42,8 @@ def make_controller(spec: str = DEFAULT_CONTROLLER, options: dict[str, object] |
     """`replay`, `hold`, `tracker`, or `package.module:Class`, constructed with `options` as keyword arguments."""
     options = options or {}
     candidates = BUILTIN.get(spec, (spec,) if ":" in spec else ())
+    if spec == "tracker" and not options:
+        candidates = (DEFAULT_TRACKER,)
     if not candidates:
         raise ValueError(f"controller {spec!r}: expected one of {sorted(BUILTIN)} or package.module:Class")
     errors = []
@@ -51,8 +55,7 @@ def make_controller(spec: str = DEFAULT_CONTROLLER, options: dict[str, object] |
         except (ImportError, AttributeError) as exc:
             errors.append(f"{target}: {exc}")
     if factory is None:
-        hint = " (the transformer tracker is not installed in this build)" if spec == "tracker" else ""
-        raise ValueError(f"controller {spec!r} cannot be loaded{hint}: " + "; ".join(errors))
+        raise ValueError(f"controller {spec!r} cannot be loaded: " + "; ".join(errors))
     try:
         controller = factory(**options)
     except TypeError as exc:

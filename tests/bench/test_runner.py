@@ -77,13 +77,24 @@ def test_policy_specs():
         parse_policy("hold:/x")
 
 
-def test_tracker_spec_is_lazy_and_explains_itself(tmp_path):
-    ckpt = tmp_path / "policy.onnx"
+def test_the_shipped_tracker_runs_through_both_specs(tiny_suite, tmp_path):
+    from omniclone.controller.tracker import default_tracker_path
+
+    specs = unique_names([parse_policy("default"), parse_policy(f"tracker:{default_tracker_path()}")])
+    assert specs[1].kind == "tracker" and specs[1].name == "tracker-student"
+    ids = [c.id for c in load_manifest(tiny_suite).clips[:2]]
+    results = run_benchmark(tiny_suite, specs, tmp_path, workers=2, clips=ids)
+    a, b = results["default"], results["tracker-student"]
+    assert len(a) == len(b) == 2
+    for ra, rb in zip(a, b):  # the same policy under two names: the same episodes
+        assert ra.frames_tracked == rb.frames_tracked > 0 and ra.mpjpe_global_mm == pytest.approx(rb.mpjpe_global_mm)
+        assert ra.mpjpe_global_mm > 0
+
+
+def test_tracker_spec_needs_an_exported_policy(tmp_path):
+    ckpt = tmp_path / "model_9.pt"
     ckpt.write_bytes(b"not really")
     spec = parse_policy(str(ckpt))
-    assert spec.kind == "tracker" and spec.name == "tracker-policy"
-    try:
-        from omniclone.controller import TrackerController  # noqa: F401
-    except ImportError:
-        with pytest.raises(PolicySpecError, match="TrackerController"):
-            spec.build()
+    assert spec.kind == "tracker" and spec.name == "tracker-model_9"
+    with pytest.raises(PolicySpecError, match="exports .pt checkpoints first"):
+        spec.build()

@@ -1,6 +1,7 @@
 """Fixtures of the DDS tests: every test gets its own DDS domain on the loopback interface only."""
 
 import os
+import socket
 import time
 from types import SimpleNamespace
 
@@ -12,11 +13,24 @@ from omniclone.embodiment.timing import POLICY_DT
 _next = [100 + (os.getpid() * 7) % 100]
 
 
+def _discovery_port_free(domain_id: int) -> bool:
+    """Whether the domain's DDS discovery port (7400 + 250 d, the RTPS default) is unbound on this machine."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.bind(("0.0.0.0", 7400 + 250 * domain_id))
+        except OSError:
+            return False
+    return True
+
+
 @pytest.fixture
 def domain_id() -> int:
-    """A DDS domain id no other test (or concurrent run on this machine, likely) uses: no cross-talk on lo."""
-    _next[0] = 100 + (_next[0] - 99) % 130
-    return _next[0]
+    """A DDS domain id no other test, and no concurrent run on this machine, is using: no cross-talk on lo."""
+    for _ in range(130):
+        _next[0] = 100 + (_next[0] - 99) % 130
+        if _discovery_port_free(_next[0]):
+            return _next[0]
+    raise RuntimeError("no free DDS domain in 100..229 on this machine")
 
 
 def targets(joints) -> SimpleNamespace:
