@@ -4,7 +4,7 @@
     hold                PD to the default pose (what doing nothing scores)
     replay              the reference's joint angles as PD targets (no balance)
     twist2:PATH.onnx    TWIST2's general motion tracker in its own scene (1 kHz physics, its gains)
-    holosoma:PATH.onnx  holosoma's whole-body tracker (tracks its own embedded motion)
+    holosoma:PATH.onnx  holosoma's whole-body tracker (its own embedded motion; explicit PD, foot friction 1.0)
     default             OmniClone's shipped default tracker (omniclone.controller.default_tracker)
     tracker:PATH        an OmniClone tracker: an exported .onnx (run directly) or an rsl_rl .pt checkpoint
                         (`omniclone bench run` exports it to ONNX first)
@@ -74,9 +74,9 @@ def _twist2(spec: PolicySpec) -> PolicyRuntime:
 
 
 def _holosoma(spec: PolicySpec) -> PolicyRuntime:
-    from omniclone.bench.adapters.holosoma import HolosomaController
+    from omniclone.bench.adapters.holosoma import HolosomaController, holosoma_model
 
-    return PolicyRuntime(bench_sim(), HolosomaController(spec.path))
+    return PolicyRuntime(bench_sim(holosoma_model()), HolosomaController(spec.path))
 
 
 def _tracker(spec: PolicySpec) -> PolicyRuntime:

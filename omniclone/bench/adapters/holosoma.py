@@ -4,8 +4,15 @@ The graph embeds its own motion (a 6774-frame dance at 50 Hz) and returns the re
 `time_step` beside the action, so it ignores the reference it is handed: what it checks is our
 simulation. Its gains are mjlab's (kp = armature (2 pi 10 Hz)^2, verified against the graph's
 metadata on load), its default angles are mjlab's G1 default and it runs PD at 200 Hz with
-decimation 4 — exactly `G1Sim`'s defaults — so a full dance without a fall says that our gains,
-armature, timing and contacts are what a real sim2sim pipeline expects.
+decimation 4 — G1Sim's defaults.
+
+It was trained in Isaac Sim, not mjlab: holosoma computes the PD torque from the state at the
+start of each 5 ms physics step and applies it as a constant torque (explicit PD), on a floor of
+friction 1.0 (the robot's friction randomised around it). `holosoma_model()` is G1Sim's scene under
+those two conventions; the dance is run there, as TWIST2 runs in its own scene. In mjlab's own scene
+(implicit damping of the position actuators, foot friction 0.6) the policy falls at the aerial spin
+near 29.3 s in about half of the starts; `benchmarks/holosoma_reference.py` measures both, beside an
+independent plain-MuJoCo harness of the shared-data README's check.
 
 Observation (154), in this order: previous raw action (29), pelvis gyro in the body frame (3),
 q - default (29), qdot (29), reference joint_pos (29) and joint_vel (29) from the graph at the
@@ -17,16 +24,19 @@ columns of mat(q_rel) [R00, R01, R10, R11, R20, R21]. Action: q* = default + act
 from __future__ import annotations
 
 from dataclasses import dataclass
+import re
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from omniclone import rotations as rot
 from omniclone.bench.adapters.onnx_session import cpu_session, onnx_metadata, require_io
 from omniclone.bench.errors import PolicySpecError
 from omniclone.controller.base import TrackerAction
-from omniclone.embodiment.bodies import ANCHOR_INDEX
+from omniclone.embodiment.bodies import ANCHOR_INDEX, FOOT_GEOM_PATTERN
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, JOINT_NAMES, KD, KP, NUM_JOINTS
+from omniclone.embodiment.scene import SceneOptions, build_g1_spec
 from omniclone.embodiment.state import RobotState
 from omniclone.motion.frame import ReferenceFrame
 
@@ -36,6 +46,24 @@ START_ROOT_HEIGHT = 0.76  # holosoma starts the robot standing at this pelvis he
 # The last 100 frames blend synthetically back to frame 0 (the root slides ~4 m): not part of the dance.
 SYNTHETIC_TAIL_FRAMES = 100
 GAIN_TOLERANCE = 1e-4  # relative: the graph's kp/kd must be mjlab's
+# holosoma's training floor (static = dynamic friction 1.0, "multiply" combine) and MuJoCo's default.
+HOLOSOMA_FOOT_FRICTION = 1.0
+
+
+def holosoma_model(with_head: bool = False) -> mujoco.MjModel:
+    """G1Sim's scene under holosoma's training conventions: explicit PD at 200 Hz and foot friction 1.0.
+
+    With the Euler integrator MuJoCo evaluates the position actuators' kp (q* - q) - kd qdot at the
+    start of each step and holds it for the step (the G1 has no joint damping for Euler to treat
+    implicitly), which is holosoma's torque loop; mjlab's implicitfast instead integrates the kd term
+    implicitly. Everything else (bodies, armature, gains, effort limits, contacts, solver) is mjlab's.
+    """
+    spec = build_g1_spec(SceneOptions(with_head=with_head, with_floor_texture=False))
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    for geom in spec.geoms:
+        if re.match(FOOT_GEOM_PATTERN, geom.name or ""):
+            geom.friction[0] = HOLOSOMA_FOOT_FRICTION
+    return spec.compile()
 
 
 @dataclass(frozen=True)
