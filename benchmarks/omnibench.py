@@ -1,7 +1,8 @@
 """OmniBench figures: suite build time, and the wall time of a full 360-clip run per policy on 2 cores.
 
 Goals (OmniBench issue): `omniclone bench build` < 2 minutes; a full 360-clip run for one policy on
-2 cores < 10 minutes. Also records the scores of the reference policies (oracle, hold) and, when
+2 cores < 10 minutes. Also records the scores of the reference policies (oracle, hold), of the shipped
+default tracker and, when
 ../shared/data holds it, TWIST2's OmniBench table beside the paper's TWIST2 figures.
 """
 
@@ -51,7 +52,7 @@ def main() -> None:
         build_s = time.perf_counter() - start
         cpu_used = {"build": cpu_seconds() - cpu}
         print(f"suite build: {len(manifest.clips)} clips in {build_s:.1f} s")
-        specs = ["oracle", "hold"]
+        specs = ["oracle", "hold", "default"]
         data = shared_data()
         twist2 = data / "baselines" / "twist2_1017_20k.onnx" if data else None
         if twist2 is not None and twist2.is_file():

@@ -21,6 +21,7 @@ from omniclone.bench.strata import CATEGORY_LEVELS, CLIP_FPS, CLIP_FRAMES, PAPER
 from omniclone.embodiment.bodies import FOOT_INDICES, HAND_INDICES
 from omniclone.embodiment.g1 import DEFAULT_ROOT_HEIGHT
 from omniclone.motion.clip import MotionClip
+from omniclone.motion.stats import longest_run
 
 
 def _midpoint(a: Stratum, b: Stratum) -> float:
@@ -128,20 +129,13 @@ def clip_features(clip: MotionClip) -> ClipFeatures:
         hands_forward=float(rel[..., 0].mean()),
         hand_activity=float(np.linalg.norm(rel_vel, axis=-1).mean()),
         arm_swing=float(np.std(rel[:, 0, 0] - rel[:, 1, 0])),
-        longest_flight_s=_longest_run(airborne) / clip.fps,
+        longest_flight_s=longest_run(airborne) / clip.fps,
         flight_fraction=float(airborne.mean()),
         foot_travel=float(np.linalg.norm(feet_xy - feet_xy[:1], axis=-1).max()),
         pelvis_rise=float(z.max() - np.median(z)),
         max_tilt=float(np.arccos(np.clip(up[:, 2], -1.0, 1.0)).max()),
     )
 
-
-def _longest_run(mask: np.ndarray) -> int:
-    best = run = 0
-    for m in mask:
-        run = run + 1 if m else 0
-        best = max(best, run)
-    return best
 
 
 def level_of(category: Category, value: float) -> Level:

@@ -69,3 +69,12 @@ def format_stats(stats: MotionStats) -> str:
     else:
         lines.append("  joint limits    all joints within limits")
     return "\n".join(lines)
+
+
+def longest_run(mask: np.ndarray) -> int:
+    """Length of the longest run of consecutive True values (e.g. airborne frames of a jump)."""
+    best = run = 0
+    for value in mask:
+        run = run + 1 if value else 0
+        best = max(best, run)
+    return best
