@@ -35,7 +35,9 @@ def register(subparsers) -> None:
     )
     serve.add_argument("--listen", default=DEFAULT_ENDPOINT, metavar="HOST:PORT", help=f"address to listen on (default {DEFAULT_ENDPOINT}, loopback only)")
     serve.add_argument("--robot", default="sim", choices=("sim",), help="robot to drive (default: sim, the MuJoCo G1)")
-    serve.add_argument("--controller", default="replay", metavar="NAME", help="replay (default: PD to the reference joints), hold, tracker, or package.module:Class")
+    serve.add_argument("--controller", metavar="NAME",
+                       help="tracker (default: the shipped transformer tracker; --controller-arg policy=FILE.onnx for another), "
+                       "replay (PD to the reference joints), hold, or package.module:Class")
     serve.add_argument("--controller-arg", action="append", metavar="KEY=VALUE", help="keyword argument for the controller (repeatable)")
     serve.add_argument("--buffer", type=int, default=2, metavar="F", help="FIFO depth in frames: (F-1) control periods of deliberate delay to absorb jitter (default 2)")
     serve.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="control rate (default 50)")
@@ -127,7 +129,7 @@ def _serve(args: argparse.Namespace) -> int:
 
     from omniclone.cli import CommandError
     from omniclone.teleop.address import format_endpoint, is_loopback, resolve_host
-    from omniclone.teleop.controllers import make_controller, parse_options
+    from omniclone.teleop.controllers import DEFAULT_CONTROLLER, make_controller, parse_options
     from omniclone.teleop.receiver import ReceiverConfig
     from omniclone.teleop.robot import make_robot
     from omniclone.teleop.server import ServerConfig, TeleopServer
@@ -145,7 +147,7 @@ def _serve(args: argparse.Namespace) -> int:
             raise CommandError(f"{name} must be {'at least 1' if low == 1 else 'positive'}, got {value}")
     try:
         allowed = tuple(resolve_host(h, what="--allow") for h in args.allow) if args.allow else None
-        controller = make_controller(args.controller, parse_options(args.controller_arg))
+        controller = make_controller(args.controller or DEFAULT_CONTROLLER, parse_options(args.controller_arg))
         supervisor = SupervisorConfig(stale_timeout_s=args.stale_timeout, safe_hold=args.safe_hold, ramp_s=args.ramp)
     except ValueError as exc:
         raise CommandError(str(exc)) from None

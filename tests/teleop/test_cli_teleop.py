@@ -1,6 +1,7 @@
 """`omniclone teleop` as a user runs it: serve and send as two processes over loopback, keys, clear errors."""
 
 import json
+import re
 import signal
 import socket
 import subprocess
@@ -30,7 +31,7 @@ def test_serve_and_send_processes_with_a_key(tmp_path):
     log = tmp_path / "serve.jsonl"
     cli = [sys.executable, "-m", "omniclone.cli", "teleop"]
     serve = subprocess.Popen(
-        cli + ["serve", "--listen", f"127.0.0.1:{port}", "--log", str(log), "--key-file", str(key), "--quiet"],
+        cli + ["serve", "--listen", f"127.0.0.1:{port}", "--log", str(log), "--key-file", str(key), "--quiet", "--controller", "replay"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     try:
@@ -41,7 +42,8 @@ def test_serve_and_send_processes_with_a_key(tmp_path):
             capture_output=True, text=True, timeout=120,
         )
         assert send.returncode == 0, send.stderr
-        assert "sent 75 frames" in send.stdout
+        sent = int(re.search(r"sent (\d+) frames", send.stdout).group(1))
+        assert 60 <= sent <= 75, send.stdout  # 1.5 s at 50 Hz; a starved sender skips the ticks it overran
         time.sleep(1.0)  # past the stale timeout
         serve.send_signal(signal.SIGINT)  # Ctrl-C: the server stops cleanly and writes its report
         out, err = serve.communicate(timeout=120)
@@ -50,12 +52,12 @@ def test_serve_and_send_processes_with_a_key(tmp_path):
     assert serve.returncode == 0, err
     summary = json.loads(log.with_suffix(".summary.json").read_text())
     assert summary["authentication"] == "required" and summary["controller_errors"] == 0
-    assert summary["receiver"]["accepted"] == 75 and summary["receiver"]["rejected"] == 0
+    assert summary["receiver"]["accepted"] == sent and summary["receiver"]["rejected"] == 0
     assert [c["new"] for c in summary["mode_changes"]] == ["tracking", "safe_hold"]
     records = [json.loads(line) for line in log.read_text().splitlines()]
     assert records[0]["type"] == "start" and records[-1]["type"] == "end"
     timed = [r for r in records if r["type"] == "tick" and "us" in r]
-    assert len(timed) >= 70 and set(timed[0]["us"]) == set(STAGES + DERIVED)
+    assert len(timed) >= sent - 10 and set(timed[0]["us"]) == set(STAGES + DERIVED)
     assert all(r["us"]["end_to_end"] > r["us"]["buffer"] > 0 for r in timed)
 
 
