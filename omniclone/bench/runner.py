@@ -1,11 +1,15 @@
 """The OmniBench runner: every policy on every clip of a suite, episodes in parallel processes, resumable.
 
 Each finished episode is written at once to RESULTS/episodes/<policy>/<clip>.json; a rerun skips the
-episodes already there (same suite, same spec), so an interrupted run continues where it stopped.
+episodes already there, so an interrupted run continues where it stopped. Each file records what it
+was run from (the spec, a digest of the clip file and of the policy file); an episode whose clip or
+policy has changed since (a new checkpoint under the same name, another suite in the same folder)
+runs again.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -27,9 +31,33 @@ class EpisodeTask:
     suite: str
     clip: ClipEntry
     policy: PolicySpec
+    provenance: str = ""  # digest of (spec, clip file, policy file): what the stored result must match
 
     def result_path(self, out: Path) -> Path:
         return out / EPISODES_DIR / self.policy.name / f"{self.clip.id}.json"
+
+
+def _file_digest(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _policy_file(policy: PolicySpec) -> Path | None:
+    if policy.path:
+        return Path(policy.path)
+    if policy.kind == "default":
+        from omniclone.controller.tracker import default_tracker_path
+
+        return default_tracker_path()
+    return None
+
+
+def _provenance(policy_digest: str, clip_path: Path, spec: str) -> str:
+    clip_digest = _file_digest(clip_path) if clip_path.is_file() else "missing"
+    return hashlib.sha256(f"{spec}\0{policy_digest}\0{clip_digest}".encode()).hexdigest()[:16]
 
 
 _RUNTIMES: dict[str, object] = {}
@@ -49,7 +77,7 @@ def _run_task(task: EpisodeTask, out: str) -> EpisodeResult:
     path = task.result_path(Path(out))
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(result.as_dict() | {"spec": task.policy.spec}))
+    tmp.write_text(json.dumps(result.as_dict() | {"spec": task.policy.spec, "provenance": task.provenance}))
     tmp.replace(path)
     return result
 
@@ -58,10 +86,14 @@ def _init_worker() -> None:
     os.environ["OMP_NUM_THREADS"] = "1"
 
 
-def load_episode(path: Path) -> EpisodeResult | None:
+def load_episode(path: Path, provenance: str | None = None) -> EpisodeResult | None:
+    """A stored episode; None when torn, foreign, or (given `provenance`) run from another clip or policy."""
     try:
         raw = json.loads(path.read_text())
         raw.pop("spec", None)
+        stored = raw.pop("provenance", None)
+        if provenance is not None and stored != provenance:
+            return None
         return EpisodeResult(**raw)
     except (OSError, ValueError, TypeError):
         return None  # a torn or foreign file: the episode runs again
@@ -88,9 +120,11 @@ def run_benchmark(
     results: dict[str, list[EpisodeResult]] = {p.name: [] for p in policies}
     todo: list[EpisodeTask] = []
     for policy in policies:
+        policy_file = _policy_file(policy)
+        policy_digest = _file_digest(policy_file) if policy_file is not None and policy_file.is_file() else ""
         for entry in entries:
-            task = EpisodeTask(str(suite), entry, policy)
-            done = load_episode(task.result_path(out)) if task.result_path(out).is_file() else None
+            task = EpisodeTask(str(suite), entry, policy, _provenance(policy_digest, suite / entry.path, policy.spec))
+            done = load_episode(task.result_path(out), task.provenance) if task.result_path(out).is_file() else None
             if done is not None:
                 results[policy.name].append(done)
             else:

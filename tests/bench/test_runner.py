@@ -98,3 +98,30 @@ def test_tracker_spec_needs_an_exported_policy(tmp_path):
     assert spec.kind == "tracker" and spec.name == "tracker-model_9"
     with pytest.raises(PolicySpecError, match="exports .pt checkpoints first"):
         spec.build()
+
+
+def test_a_changed_clip_or_policy_file_runs_again(tiny_suite, tmp_path):
+    import shutil
+
+    from omniclone.controller.tracker import default_tracker_path
+    from omniclone.motion import save_motion
+
+    suite = tmp_path / "suite"
+    shutil.copytree(tiny_suite, suite)
+    policy = tmp_path / "mine.onnx"
+    shutil.copy(default_tracker_path(), policy)
+    specs = [parse_policy("hold"), parse_policy(f"tracker:{policy}")]
+    entry = load_manifest(suite).clips[0]
+    calls = []
+
+    def run():
+        calls.clear()
+        run_benchmark(suite, specs, tmp_path / "res", workers=1, clips=[entry.id], progress=lambda d, t, r: calls.append(r))
+        return sum(r is not None for r in calls)
+
+    assert run() == 2
+    assert run() == 0  # unchanged: nothing runs
+    save_motion(read_clip(suite, entry).transformed(translation=(0.0, 0.0, 0.02)), suite / entry.path)
+    assert run() == 2  # the clip changed: both policies track it again
+    policy.write_bytes(policy.read_bytes()[:-1] + b"\0")  # a different policy file under the same name
+    assert run() == 1  # only the tracker's episode is stale
