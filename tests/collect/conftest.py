@@ -1,14 +1,13 @@
-"""A dataset recorded by LeRobot's own `lerobot-record` on `omniclone_g1` (sim), shared by the CLI tests."""
+"""Recording `omniclone_g1` datasets with LeRobot's own `lerobot-record`, offline (the session's shared recording,
+fixture `recorded`, lives in tests/conftest.py: the collect and vla tests use the same one)."""
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 
 BIN = Path(sys.executable).parent
 EPISODES, SECONDS, FPS = 2, 2, 50
@@ -38,13 +37,3 @@ def lerobot_record(root: Path, home: Path, *, episodes: int, seconds: float, cam
     if background:
         return subprocess.Popen(cmd, env=offline_env(home), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     return subprocess.run(cmd, env=offline_env(home), capture_output=True, text=True, timeout=300)
-
-
-@pytest.fixture(scope="session")
-def recorded(tmp_path_factory) -> dict:
-    """lerobot-record: 2 episodes of 2 s at 50 Hz, the rendered head camera, the default teleop clip."""
-    base = tmp_path_factory.mktemp("lerobot_cli")
-    root, stats = base / "dataset", base / "record_stats.json"
-    result = lerobot_record(root, base, episodes=EPISODES, seconds=SECONDS, stats=stats)
-    assert result.returncode == 0, result.stderr[-3000:]
-    return {"root": root, "home": base, "stats": json.loads(stats.read_text()), "log": result.stderr}
