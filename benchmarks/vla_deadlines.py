@@ -4,10 +4,10 @@ The full closed loop of `omniclone vla-serve` on the simulated G1: the head came
 (480x640), the state, the task -> ACT (ResNet-18 + transformer at 480x640, chunk 100, executed 8 at
 a time) -> FK bridge -> tracker (`--controller auto`) -> physics, for 60 s per run:
 
-1. `in-process`: the LeRobot checkpoint runs in vla-serve's own inference thread (CPU-bound, competing
-   with the control thread for the CPU and the GIL: the hard case);
-2. `remote`: the same checkpoint behind `omniclone vla-policy-server` in another process, reached over
-   Isaac-GR00T's protocol on loopback (how a GPU policy server is used).
+1. `--inference process` (vla-serve's default): the checkpoint runs in a child `omniclone
+   vla-policy-server`, reached over Isaac-GR00T's protocol on loopback (also how a GPU policy server is used);
+2. `--inference thread`: the checkpoint runs in vla-serve's own inference thread (CPU-bound, sharing the
+   interpreter lock with the control thread: the hard case).
 
 The ACT weights are freshly initialised (this machine has no trained VLA): its inference cost is that
 of a trained one. A deadline miss is a tick whose work ended after the next tick was due, or a tick
@@ -20,51 +20,15 @@ import os
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
-import socket  # noqa: E402
-import subprocess  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import threading  # noqa: E402
-import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-import numpy as np  # noqa: E402
 from _report import verdict, write_section  # noqa: E402
 
 SECONDS = 60.0
 CHUNK, EXEC = 100, 8
-
-
-def untrained_act_checkpoint(path: Path) -> Path:
-    """An ACT checkpoint for omniclone_g1's features (480x640 head camera, 47-value state and action)."""
-    import torch
-    from lerobot.configs.types import FeatureType, PolicyFeature
-    from lerobot.policies.act.configuration_act import ACTConfig
-    from lerobot.policies.act.modeling_act import ACTPolicy
-    from lerobot.policies.factory import make_pre_post_processors
-
-    from omniclone.collect.layout import STATE_DIM, VIDEO_KEY, default_command
-    from omniclone.embodiment import head as H
-
-    torch.manual_seed(0)
-    cfg = ACTConfig(
-        chunk_size=CHUNK, n_action_steps=EXEC, pretrained_backbone_weights=None, device="cpu",
-        input_features={"observation.state": PolicyFeature(FeatureType.STATE, (STATE_DIM,)),
-                        VIDEO_KEY: PolicyFeature(FeatureType.VISUAL, (3, H.HEAD_CAMERA_HEIGHT, H.HEAD_CAMERA_WIDTH))},
-        output_features={"action": PolicyFeature(FeatureType.ACTION, (STATE_DIM,))},
-    )
-    stand = torch.tensor(default_command().to_vector(), dtype=torch.float32)
-    stats = {
-        "observation.state": {"mean": stand, "std": torch.full((STATE_DIM,), 0.1)},
-        "action": {"mean": stand, "std": torch.full((STATE_DIM,), 0.01)},
-        VIDEO_KEY: {"mean": torch.full((3, 1, 1), 0.5), "std": torch.full((3, 1, 1), 0.25)},
-    }
-    policy = ACTPolicy(cfg)
-    pre, post = make_pre_post_processors(cfg, dataset_stats=stats)
-    policy.save_pretrained(path)
-    pre.save_pretrained(path)
-    post.save_pretrained(path)
-    return path
 
 
 class LoadSampler:
@@ -111,12 +75,6 @@ def serve(policy, seconds: float, realtime: bool) -> dict:
     return report
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=SECONDS)
@@ -124,32 +82,19 @@ def main() -> None:
     parser.add_argument("--no-write", action="store_true", help="print only, leave docs/benchmarks.md alone")
     args = parser.parse_args()
 
-    from omniclone.vla.groot_client import GR00TRemotePolicy
     from omniclone.vla.lerobot_policy import LeRobotChunkPolicy
+    from omniclone.vla.policy_process import PolicyProcess
+    from omniclone.vla.untrained import untrained_act_checkpoint
 
     tmp = tempfile.TemporaryDirectory()
-    path = Path(args.policy) if args.policy else untrained_act_checkpoint(Path(tmp.name) / "act")
+    path = Path(args.policy) if args.policy else untrained_act_checkpoint(Path(tmp.name) / "act", chunk_size=CHUNK)
     runs = {}
-    policy = LeRobotChunkPolicy(path, "cpu", threads=1)
-    runs["in-process"] = serve(policy, args.seconds, realtime=True)
-    port = free_port()
-    server = subprocess.Popen([sys.executable, "-m", "omniclone.cli", "vla-policy-server", "--policy", str(path),
-                               "--listen", f"127.0.0.1:{port}", "--threads", "1"], stdout=subprocess.DEVNULL)
+    process = PolicyProcess(path, "cpu", threads=1)
     try:
-        deadline = time.monotonic() + 300
-        remote = None
-        while remote is None:
-            try:
-                remote = GR00TRemotePolicy(f"zmq://127.0.0.1:{port}", timeout_s=2.0)
-            except Exception:
-                if time.monotonic() > deadline or server.poll() is not None:
-                    raise
-                time.sleep(2.0)
-        runs["remote"] = serve(remote, args.seconds, realtime=True)
-        remote.close()
+        runs["--inference process"] = serve(process, args.seconds, realtime=True)
     finally:
-        server.terminate()
-        server.wait(30)
+        process.close()
+    runs["--inference thread"] = serve(LeRobotChunkPolicy(path, "cpu", threads=1), args.seconds, realtime=True)
     tmp.cleanup()
 
     rows = []
@@ -167,10 +112,11 @@ def main() -> None:
         )
     body = f"""The closed loop of `omniclone vla-serve` on the simulated G1 ({args.seconds:g} s per run): head camera rendered at
 30 Hz (480x640), state and task -> ACT at 480x640 (chunk {CHUNK}, executed {EXEC} at a time; freshly initialised
-weights, the inference cost of a trained one) -> FK bridge -> `--controller auto` -> physics. `in-process`: the
-checkpoint runs in vla-serve's inference thread (one torch thread, competing with the control thread for the
-CPU and the GIL); `remote`: the same checkpoint behind `omniclone vla-policy-server` in another process over
-Isaac-GR00T's protocol on loopback. The control thread ran under SCHED_FIFO (permitted here). A miss is a tick
+weights, the inference cost of a trained one) -> FK bridge -> `--controller auto` -> physics.
+`--inference process` (the default): the checkpoint runs in a child `omniclone vla-policy-server` reached over
+Isaac-GR00T's protocol on loopback; `--inference thread`: in vla-serve's own inference thread (one torch
+thread, sharing the interpreter lock with the control thread). The control thread ran under SCHED_FIFO
+(permitted here). A miss is a tick
 that ended after the next one was due, or one the clock skipped. Load: the 1-minute load average sampled
 every 5 s on this shared 2-core machine, where other helpers' jobs (training, tests) were running.
 

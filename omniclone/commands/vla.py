@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from pathlib import Path
 
 TOKEN_ENV = "OMNICLONE_GR00T_TOKEN"
 DEFAULT_POLICY_SERVER = "127.0.0.1:5555"
@@ -37,6 +38,9 @@ def register(subparsers) -> None:
                        help="low-level controller: auto (the shipped tracker when installed, else joint_replay), tracker, joint_replay, hold")
     serve.add_argument("--tracker-checkpoint", metavar="FILE", help="tracker policy file instead of the shipped one")
     serve.add_argument("--duration", type=float, metavar="S", help="stop after this many seconds (default: until Ctrl-C)")
+    serve.add_argument("--inference", default="process", choices=("process", "thread"),
+                       help="where a LeRobot checkpoint runs: process (default: a child policy server on loopback, so inference never "
+                            "holds this process's interpreter lock) or thread (in this process: quicker to start)")
     serve.add_argument("--device", default="cpu", help="torch device for a LeRobot checkpoint (default cpu)")
     serve.add_argument("--threads", type=int, metavar="N", help="torch CPU threads for in-process inference (default: one less than the cores, at least 1)")
     serve.add_argument("--api-token", metavar="TOKEN", help=f"GR00T server API token (or ${TOKEN_ENV})")
@@ -90,21 +94,31 @@ def _default_threads() -> int:
     return max(1, (os.cpu_count() or 2) - 1)
 
 
-def open_policy(spec: str, *, device: str = "cpu", threads: int | None = None, api_token: str | None = None, timeout_s: float = 15.0):
-    """A `ChunkPolicy` for --policy: zmq://HOST:PORT is a GR00T server, anything else a LeRobot checkpoint directory."""
+def open_policy(spec: str, *, device: str = "cpu", threads: int | None = None, api_token: str | None = None, timeout_s: float = 15.0,
+                inference: str = "thread"):
+    """A `ChunkPolicy` for --policy: zmq://HOST:PORT is a GR00T server, anything else a LeRobot checkpoint directory
+    (run in this process, or with inference="process" in a child policy server)."""
     if spec.startswith(("zmq://", "tcp://")):
         from omniclone.vla.groot_client import GR00TRemotePolicy
 
         return GR00TRemotePolicy(spec, api_token=api_token, timeout_s=timeout_s)
+    threads = threads if threads is not None else _default_threads()
+    if inference == "process":
+        from omniclone.vla.policy_process import PolicyProcess
+
+        if not (Path(spec).expanduser() / "config.json").is_file():
+            from omniclone.vla.policy import PolicyError
+
+            raise PolicyError(f"{spec}: not a LeRobot policy checkpoint (no config.json); expected e.g. outputs/train/.../checkpoints/last/pretrained_model")
+        return PolicyProcess(spec, device, threads=threads, timeout_s=timeout_s)
     from omniclone.vla.lerobot_policy import LeRobotChunkPolicy
 
-    return LeRobotChunkPolicy(spec, device, threads=threads if threads is not None else _default_threads())
+    return LeRobotChunkPolicy(spec, device, threads=threads)
 
 
 def _serve(args: argparse.Namespace) -> int:
     import json
     import time
-    from pathlib import Path
 
     from omniclone.cli import CommandError
     from omniclone.vla.executor import ExecutorConfig
@@ -118,7 +132,7 @@ def _serve(args: argparse.Namespace) -> int:
         raise CommandError(f"--duration must be positive, got {args.duration}")
     from omniclone.collect.backend import BACKENDS, BackendError, make_backend
     from omniclone.collect.config_omniclone_g1 import OmniCloneG1Config
-    from omniclone.collect.controllers import ControllerUnavailable, make_controller
+    from omniclone.collect.controllers import make_controller
     from omniclone.unitree.config import UnitreeBackendConfig
     from omniclone.vla.serve import ServeConfig, VLAServer
 
@@ -126,12 +140,13 @@ def _serve(args: argparse.Namespace) -> int:
         raise CommandError(f"--robot {args.robot!r}: expected one of {', '.join(sorted(BACKENDS))}")
     try:
         controller_name, controller = make_controller(args.controller, args.tracker_checkpoint)
-    except (ValueError, ControllerUnavailable) as exc:
+    except (ValueError, RuntimeError, OSError) as exc:  # unknown name, tracker runtime or checkpoint missing
         raise CommandError(str(exc)) from None
     token = args.api_token or os.environ.get(TOKEN_ENV)
     print(f"loading policy {args.policy} ...", file=sys.stderr, flush=True)
     try:
-        policy = open_policy(args.policy, device=args.device, threads=args.threads, api_token=token, timeout_s=args.timeout)
+        policy = open_policy(args.policy, device=args.device, threads=args.threads, api_token=token, timeout_s=args.timeout,
+                             inference=args.inference)
     except PolicyError as exc:
         raise CommandError(str(exc)) from None
     log = None if args.no_log else Path(args.log or f"outputs/vla/serve-{time.strftime('%Y%m%d-%H%M%S')}.jsonl")
@@ -186,7 +201,6 @@ def _parse_sets(items: list[str]) -> dict[str, dict]:
 def _train(args: argparse.Namespace) -> int:
     import subprocess
     import time
-    from pathlib import Path
 
     from omniclone.cli import CommandError
     from omniclone.vla.train import (

@@ -128,8 +128,6 @@ class GR00TClient:
 class GR00TRemotePolicy:
     """A GR00T policy server as a `ChunkPolicy`."""
 
-    needs_image = True
-
     def __init__(self, url: str, *, api_token: str | None = None, timeout_s: float = DEFAULT_TIMEOUT_S) -> None:
         host, port = parse_endpoint(url)
         self.client = GR00TClient(host, port, timeout_s=timeout_s, api_token=api_token)
@@ -141,14 +139,15 @@ class GR00TRemotePolicy:
             )
         try:
             modality = self.client.get_modality_config()
-            for name in ("video", "state", "action", "language"):
+            for name in ("state", "action", "language"):
                 if name not in modality:
                     raise PolicyError(f"{url}: modality config has no {name!r} entry")
             self.modality = modality
-            video = modality["video"].modality_keys
-            if len(video) != 1:
+            video = modality["video"].modality_keys if "video" in modality else []
+            if len(video) > 1:
                 raise PolicyError(f"{url}: the policy expects cameras {video}; omniclone_g1 has one head camera")
-            self.video_key = video[0]
+            self.video_key = video[0] if video else None
+            self.needs_image = self.video_key is not None
             self.state_keys = list(modality["state"].modality_keys)
             unknown = [k for k in self.state_keys if k not in GROUPS]
             if unknown:
@@ -164,7 +163,7 @@ class GR00TRemotePolicy:
         self.action_names = group_names(self.action_keys)
         self._action_dims = [len(group_names([k])) for k in self.action_keys]
         self.chunk_size = len(modality["action"].delta_indices)
-        self._video_offsets = list(modality["video"].delta_indices)
+        self._video_offsets = list(modality["video"].delta_indices) if self.needs_image else []
         self._state_offsets = list(modality["state"].delta_indices)
         self.observation_offsets = tuple(sorted(set(self._video_offsets) | set(self._state_offsets)))
         self.description = f"GR00T policy server {url}"
@@ -172,12 +171,14 @@ class GR00TRemotePolicy:
     def observation_message(self, obs: PolicyObservation) -> dict:
         """The nested, batched (B = 1) GR00T observation of one of our observations."""
         index = {off: i for i, off in enumerate(self.observation_offsets)}
-        images = obs.image_array()
         states = obs.state_array()
-        video = images[[index[o] for o in self._video_offsets]][None]
         picked = states[[index[o] for o in self._state_offsets]]
         state = {key: np.ascontiguousarray(picked[None, :, slice(*GROUPS[key])], dtype=np.float32) for key in self.state_keys}
-        return {"video": {self.video_key: np.ascontiguousarray(video)}, "state": state, "language": {self.language_key: [[obs.task]]}}
+        message = {"state": state, "language": {self.language_key: [[obs.task]]}}
+        if self.needs_image:
+            video = obs.image_array()[[index[o] for o in self._video_offsets]][None]
+            message["video"] = {self.video_key: np.ascontiguousarray(video)}
+        return message
 
     def predict_chunk(self, observation: PolicyObservation) -> np.ndarray:
         action, _ = self.client.get_action(self.observation_message(observation))

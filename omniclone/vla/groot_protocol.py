@@ -96,11 +96,14 @@ def unpack(data: bytes) -> Any:
         raise ProtocolError(f"not a msgpack message: {exc}") from None
 
 
-def omniclone_modality(chunk: int = 16, history: tuple[int, ...] = (0,)) -> dict[str, ModalitySpec]:
-    """The modality config of an omniclone_g1 policy (the groups of `meta/modality.json`), as a GR00T server reports it."""
+def omniclone_modality(chunk: int = 16, history: tuple[int, ...] = (0,), *, video: bool = True) -> dict[str, ModalitySpec]:
+    """The modality config of an omniclone_g1 policy (the groups of `meta/modality.json`), as a GR00T server reports it.
+
+    A policy that takes no image (state only) has no "video" entry.
+    """
     groups = list(GROUPS)
     return {
-        "video": ModalitySpec(list(history), [GR00T_VIDEO_NAME]),
+        **({"video": ModalitySpec(list(history), [GR00T_VIDEO_NAME])} if video else {}),
         "state": ModalitySpec(list(history), groups),
         "action": ModalitySpec(
             list(range(chunk)),
@@ -117,6 +120,8 @@ def check_observation(observation: Any, modality: dict[str, ModalitySpec]) -> in
         raise ProtocolError(f"observation must be a dict of modalities, got {type(observation).__name__}")
     batch = None
     for name, dtype, ndim in (("video", np.uint8, 5), ("state", np.float32, 3)):
+        if name not in modality:
+            continue
         group = observation.get(name)
         if not isinstance(group, dict):
             raise ProtocolError(f"observation[{name!r}] must be a dict")

@@ -44,7 +44,7 @@ class ChunkPolicyService:
             raise ValueError(f"{policy.description}: a served policy must predict the whole omniclone_g1 command; missing {missing[:4]}")
         self.policy = policy
         self.offsets = tuple(policy.observation_offsets)
-        self.modality = omniclone_modality(policy.chunk_size, self.offsets)
+        self.modality = omniclone_modality(policy.chunk_size, self.offsets, video=policy.needs_image)
         self._columns = [policy.action_names.index(n) for n in group_names(GROUPS)]
 
     def get_modality_config(self) -> dict[str, ModalitySpec]:
@@ -57,12 +57,12 @@ class ChunkPolicyService:
     def get_action(self, observation: dict, options: dict | None = None) -> tuple[dict, dict]:
         batch = check_observation(observation, self.modality)
         language_key = self.modality["language"].modality_keys[0]
-        video_key = self.modality["video"].modality_keys[0]
+        video_key = self.modality["video"].modality_keys[0] if "video" in self.modality else None
         chunks = []
         for b in range(batch):
             states = np.concatenate([observation["state"][g][b] for g in GROUPS], axis=-1).astype(np.float64)  # (T, 47)
-            images = observation["video"][video_key][b]
-            obs = PolicyObservation(0, 0.0, list(states), list(images), observation["language"][language_key][b][0])
+            images = None if video_key is None else list(observation["video"][video_key][b])
+            obs = PolicyObservation(0, 0.0, list(states), images, observation["language"][language_key][b][0])
             chunks.append(np.asarray(self.policy.predict_chunk(obs))[:, self._columns])
         stacked = np.stack(chunks).astype(np.float32)  # (B, T, 47)
         return {g: np.ascontiguousarray(stacked[:, :, slice(*GROUPS[g])]) for g in GROUPS}, {}

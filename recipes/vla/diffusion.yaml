@@ -16,6 +16,9 @@ policy:
   crop_ratio: 0.95
   pretrained_backbone_weights: null   # no ImageNet download here; GroupNorm instead of frozen BatchNorm
   use_group_norm: true
+  # LeRobot's default U-Net (512, 1024, 2048) has 265M parameters: a 3 GB checkpoint with its optimizer
+  # state and slow on a CPU. Half the widths: about a quarter of the parameters.
+  down_dims: [256, 512, 1024]
   noise_scheduler_type: DDIM
   num_inference_steps: 10
 train:

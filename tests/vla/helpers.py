@@ -46,8 +46,9 @@ class RampPolicy:
     observation_offsets = (0,)
     needs_image = False
 
-    def __init__(self, chunk_size: int = 16, sleep_s: float = 0.0) -> None:
+    def __init__(self, chunk_size: int = 16, sleep_s: float = 0.0, needs_image: bool = False) -> None:
         self.chunk_size = chunk_size
+        self.needs_image = needs_image
         self.sleep_s = sleep_s
         self.calls = 0
 

@@ -83,7 +83,7 @@ def test_vla_serve_command_drives_the_sim_from_a_gr00t_server(tmp_path, capsys):
     from omniclone.vla.groot_server import ChunkPolicyService, GR00TPolicyServer
 
     log = tmp_path / "remote.jsonl"
-    with GR00TPolicyServer(ChunkPolicyService(RampPolicy(sleep_s=0.01))).start() as server:
+    with GR00TPolicyServer(ChunkPolicyService(RampPolicy(sleep_s=0.01, needs_image=True))).start() as server:
         code = main(["vla-serve", "--policy", server.url, "--camera", "synthetic", "--duration", "2", "--task", "wave",
                      "--controller", "joint_replay", "--log", str(log), "--quiet"])
     assert code == 0
