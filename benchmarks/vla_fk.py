@@ -22,9 +22,10 @@ REPS = 2000
 
 def main() -> None:
     from omniclone.collect.layout import default_command
+    from omniclone.embodiment.bodies import BODY_NAMES
     from omniclone.embodiment.g1 import joint_limits
     from omniclone.embodiment.kinematics import g1_kinematics
-    from omniclone.vla.action_space import command_plan_vector
+    from omniclone.vla.action_space import WAIST_QUAT, command_plan_vector
     from omniclone.vla.fk_bridge import FKBridge
 
     rng = np.random.default_rng(0)
@@ -54,10 +55,23 @@ def main() -> None:
         t0 = time.perf_counter()
         kin.fk(np.zeros((16, 3)), np.tile([1.0, 0, 0, 0], (16, 1)), plan[:, :29])
         batched[i] = time.perf_counter() - t0
+    pin, model = kin.pin, kin.model
+    data = model.createData()
+    frames = [model.getFrameId(b, pin.FrameType.BODY) for b in BODY_NAMES]
+    pinocchio = np.empty(300)
+    for i in range(300):
+        plan = plans[i % len(plans)]
+        qs = [kin.to_pinocchio_q(np.zeros(3), plan[j, WAIST_QUAT], plan[j, :29]) for j in range(16)]
+        t0 = time.perf_counter()
+        for q in qs:  # positions and rotation matrices of the 30 links only
+            pin.framesForwardKinematics(model, data, q)
+            np.array([data.oMf[f].translation for f in frames]), [data.oMf[f].rotation for f in frames]
+        pinocchio[i] = time.perf_counter() - t0
     load = os.getloadavg()
     p50, p99 = float(np.percentile(ms, 50)), float(np.percentile(ms, 99))
     print(f"FK bridge, 16-step chunk -> references: p50 {p50:.3f} ms, p99 {p99:.3f} ms, max {ms.max():.3f} ms ({REPS} chunks)")
     print(f"batched numpy FK of the 16 configurations alone: p50 {1e3 * np.median(batched):.3f} ms")
+    print(f"Pinocchio FK of the 16 configurations alone (framesForwardKinematics per step, 30 link placements read): p50 {1e3 * np.median(pinocchio):.3f} ms")
     print(f"load average {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f}")
     body = f"""FK of a 16-step joint-space chunk to the tracker's reference frames (`FKBridge.references`: forward
 kinematics of each step, foot-contact root height, joint/root/link velocities, 16 `ReferenceFrame`s), {REPS}
@@ -69,9 +83,11 @@ shared 2-core machine: other helpers' jobs were running.
 | FK of a 16-step chunk to tracker references, p50 | {p50:.3f} ms | < {GOAL_MS:g} ms | {verdict(p50, GOAL_MS, higher_is_better=False)} |
 | same, p99 | {p99:.3f} ms | < {GOAL_MS:g} ms | {verdict(p99, GOAL_MS, higher_is_better=False)} |
 | batched numpy FK of the same 16 configurations alone (not used here), p50 | {1e3 * np.median(batched):.3f} ms | — | — |
+| Pinocchio `framesForwardKinematics` of the same 16 configurations, 30 link placements read (not used here), p50 | {1e3 * np.median(pinocchio):.3f} ms | — | — |
 
 The bridge runs MuJoCo's `mj_kinematics` per step on the MJCF (~20 us each; equal to the batched FK to
-1e-15 m): at a batch of 16 the batched numpy FK pays its per-call overhead on every link."""
+1e-15 m and to Pinocchio's model of the same MJCF to 1e-9 m, both tested): at a batch of 16 the batched
+numpy FK pays its per-call overhead on every link, and Pinocchio's frames cost a Python call each to read."""
     write_section("vla_fk", "VLA bridge: FK of an action chunk", body)
 
 

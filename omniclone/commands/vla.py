@@ -7,7 +7,8 @@ import os
 import sys
 from pathlib import Path
 
-TOKEN_ENV = "OMNICLONE_GR00T_TOKEN"
+from omniclone.vla.environment import PARENT_ENV, TOKEN_ENV
+
 DEFAULT_POLICY_SERVER = "127.0.0.1:5555"
 
 
@@ -280,6 +281,7 @@ def _policy_server(args: argparse.Namespace) -> int:
         server = GR00TPolicyServer(service, host, port, api_token=token)
     except Exception as exc:  # zmq.ZMQError: address in use, bad interface
         raise CommandError(f"cannot listen on {format_endpoint((host, port))}: {exc}") from None
+    _stop_with_parent(server)
     print(f"serving {policy.description} on {server.url} ({'token required' if token else 'no token'}); Ctrl-C or the kill endpoint stops it", flush=True)
     try:
         server.serve()
@@ -289,3 +291,21 @@ def _policy_server(args: argparse.Namespace) -> int:
         server.close()
     print(f"{server.requests} requests, {server.errors} errors, {server.rejected} rejected")
     return 0
+
+
+def _stop_with_parent(server) -> None:
+    """A policy server started by vla-serve (`$OMNICLONE_POLICY_PARENT`) stops once its parent is gone, however it ended."""
+    import threading
+    import time
+
+    parent = os.environ.get(PARENT_ENV)
+    if not parent:
+        return
+
+    def watch() -> None:
+        while os.getppid() == int(parent):
+            time.sleep(0.5)
+        print("the vla-serve process that started this policy server is gone: stopping", file=sys.stderr, flush=True)
+        server.running = False  # serve() sees it within its 100 ms poll
+
+    threading.Thread(target=watch, name="policy-server-parent-watch", daemon=True).start()

@@ -2,10 +2,11 @@
 
 Why: inference in the serving process shares its interpreter lock with the 50 Hz control thread.
 A busy machine can deschedule the inference thread while it holds the lock, and the control thread
-then waits for the lock however high its own priority (measured: 2 missed deadlines in 60 s at a
-load average of 5 on 2 cores, none with the policy in its own process — `docs/benchmarks.md`). The
+then waits for the lock however high its own priority (seen once at a load average of 5 on 2 cores:
+2 missed deadlines in 60 s in-thread, none in a process; `benchmarks/vla_deadlines.py` runs both). The
 child is `omniclone vla-policy-server` on 127.0.0.1 with a random port and a random API token; it is
-stopped (kill endpoint, then SIGTERM) when the policy is closed.
+stopped (kill endpoint, then SIGTERM) when the policy is closed, and stops by itself when the
+serving process is gone however it ended (it watches its parent).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from omniclone.vla.environment import PARENT_ENV, TOKEN_ENV
 from omniclone.vla.groot_client import GR00TRemotePolicy
 from omniclone.vla.policy import PolicyError, PolicyObservation
 
@@ -40,7 +42,7 @@ class PolicyProcess:
         if threads is not None:
             cmd += ["--threads", str(threads)]
         self.process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self._stderr, text=True,
-                                        env={**os.environ, "OMNICLONE_GR00T_TOKEN": token})
+                                        env={**os.environ, TOKEN_ENV: token, PARENT_ENV: str(os.getpid())})
         lines: queue.Queue[str | None] = queue.Queue()
         threading.Thread(target=self._read_stdout, args=(lines,), daemon=True).start()
         deadline = time.monotonic() + startup_timeout_s

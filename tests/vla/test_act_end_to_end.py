@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -84,6 +85,9 @@ def test_vla_serve_runs_the_trained_act_for_five_seconds_in_g1sim(trained, recor
     assert code == 0, captured.err[-3000:]
     report = json.loads((tmp_path / "serve.summary.json").read_text())
     assert report["policy"].startswith("LeRobot act from") and "inference process" in report["policy"]  # the default
+    child = int(report["policy"].rsplit("inference process ", 1)[1].rstrip(")"))
+    with pytest.raises(ProcessLookupError):  # the policy process ended (and was reaped) with the session
+        os.kill(child, 0)
     assert report["action_columns"] == 47
     assert 240 <= report["ticks"] + report["skipped_deadlines"] <= 252
     assert report["chunks_received"] >= 2 and report["chunks_executed"] >= 1, report

@@ -50,6 +50,10 @@ def test_body_poses_are_the_g1_forward_kinematics(bridge, rng):
     np.testing.assert_allclose(np.stack([f.body_pos for f in frames]), pos, atol=1e-12)
     dots = np.abs(np.sum(np.stack([f.body_quat for f in frames]) * quat, axis=-1))
     np.testing.assert_allclose(dots, 1.0, atol=1e-12)
+    for j in (0, 7, 15):  # and Pinocchio itself, on the G1 model the IK uses
+        pin_pos, pin_quat = g1_kinematics().pinocchio_fk(root_pos[j], root_quat[j], plan[j, :29])
+        np.testing.assert_allclose(frames[j].body_pos, pin_pos, atol=1e-9)
+        np.testing.assert_allclose(np.abs(np.sum(frames[j].body_quat * pin_quat, axis=-1)), 1.0, atol=1e-9)
     np.testing.assert_allclose(root_pos[:, :2], np.tile([0.3, -0.1], (16, 1)))  # no base command: stays where anchored
     assert [f.time for f in frames] == pytest.approx(1.0 + 0.02 * np.arange(16))
 

@@ -224,3 +224,26 @@ def test_modality_of_an_omniclone_policy_matches_the_dataset_modality_json():
     assert mod["state"].modality_keys == list(recorded["state"]) == mod["action"].modality_keys
     assert mod["video"].modality_keys == list(recorded["video"])
     assert mod["language"].modality_keys == [f"annotation.{k}" for k in recorded["annotation"]]
+
+
+def test_a_state_only_policy_is_served_without_video(rng):
+    """A policy that takes no image reports no "video" modality; the client then sends none and the server needs none."""
+    from tests.vla.helpers import RampPolicy, ramp_chunk
+
+    with GR00TPolicyServer(ChunkPolicyService(RampPolicy(chunk_size=16))).start() as server:
+        remote = GR00TRemotePolicy(server.url, timeout_s=5)
+        try:
+            assert "video" not in remote.modality and not remote.needs_image and remote.video_key is None
+            obs = PolicyObservation(tick=0, time=0.0, states=[rng.normal(size=STATE_DIM)], images=None, task="wave")
+            message = remote.observation_message(obs)
+            assert set(message) == {"state", "language"}
+            # the server's policy sees tick 0 (the wire carries no tick): the ramp from its start, in float32
+            np.testing.assert_allclose(remote.predict_chunk(obs), ramp_chunk(0, 16), rtol=0, atol=1e-6)
+        finally:
+            remote.close()
+        # an image policy's server still insists on the video it declared
+        with GR00TPolicyServer(ChunkPolicyService(EchoPolicy())).start() as image_server:
+            client = GR00TClient("127.0.0.1", image_server.port, timeout_s=5)
+            with pytest.raises(PolicyError, match="video"):
+                client.get_action(message)
+            client.close()

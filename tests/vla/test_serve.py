@@ -102,3 +102,25 @@ def test_vla_serve_refuses_what_it_cannot_serve(tmp_path, capsys):
     assert "exec steps must be between 1 and the chunk length 8" in capsys.readouterr().err
     assert main(["vla-serve", "--policy", "zmq://127.0.0.1:1", "--timeout", "0.2", "--robot", "sim"]) == 2
     assert "no GR00T policy server answers" in capsys.readouterr().err
+
+
+def test_a_policy_server_started_for_vla_serve_stops_when_its_parent_is_gone(monkeypatch):
+    import os
+    import time
+    from types import SimpleNamespace
+
+    from omniclone.commands.vla import _stop_with_parent
+    from omniclone.vla.environment import PARENT_ENV
+
+    server = SimpleNamespace(running=True)
+    monkeypatch.setenv(PARENT_ENV, str(os.getppid()))
+    _stop_with_parent(server)
+    time.sleep(0.7)
+    assert server.running  # its parent lives: it serves on
+    orphan = SimpleNamespace(running=True)
+    monkeypatch.setenv(PARENT_ENV, str(os.getppid() + 1_000_000))  # a parent that is not ours (re-parented: gone)
+    _stop_with_parent(orphan)
+    deadline = time.monotonic() + 5
+    while orphan.running and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not orphan.running
