@@ -41,13 +41,14 @@ def main() -> None:
     previous = bridge.references(plans[0], 0.0, np.zeros(2))[-1]
     for plan in plans[:20]:
         bridge.references(plan, 0.0, np.zeros(2), previous)
-    times = np.empty(REPS)
+    times, cpu = np.empty(REPS), np.empty(REPS)
     for i in range(REPS):
         plan = plans[i % len(plans)]
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         bridge.references(plan, 0.0, np.zeros(2), previous)
-        times[i] = time.perf_counter() - t0
-    ms = 1e3 * times
+        times[i], cpu[i] = time.perf_counter() - t0, time.thread_time() - c0
+    ms, cpu_ms = 1e3 * times, 1e3 * cpu
+    cpu_p99 = float(np.percentile(cpu_ms, 99))
     kin = g1_kinematics()
     batched = np.empty(300)
     for i in range(300):
@@ -70,6 +71,7 @@ def main() -> None:
     load = os.getloadavg()
     p50, p99 = float(np.percentile(ms, 50)), float(np.percentile(ms, 99))
     print(f"FK bridge, 16-step chunk -> references: p50 {p50:.3f} ms, p99 {p99:.3f} ms, max {ms.max():.3f} ms ({REPS} chunks)")
+    print(f"  CPU time of this thread per chunk (what preemption by other jobs does not inflate): p99 {cpu_p99:.3f} ms")
     print(f"batched numpy FK of the 16 configurations alone: p50 {1e3 * np.median(batched):.3f} ms")
     print(f"Pinocchio FK of the 16 configurations alone (framesForwardKinematics per step, 30 link placements read): p50 {1e3 * np.median(pinocchio):.3f} ms")
     print(f"load average {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f}")
@@ -82,6 +84,7 @@ shared 2-core machine: other helpers' jobs were running.
 |---|---|---|---|
 | FK of a 16-step chunk to tracker references, p50 | {p50:.3f} ms | < {GOAL_MS:g} ms | {verdict(p50, GOAL_MS, higher_is_better=False)} |
 | same, p99 | {p99:.3f} ms | < {GOAL_MS:g} ms | {verdict(p99, GOAL_MS, higher_is_better=False)} |
+| same, p99 of the thread's CPU time (wall time less preemption by other jobs) | {cpu_p99:.3f} ms | < {GOAL_MS:g} ms | {verdict(cpu_p99, GOAL_MS, higher_is_better=False)} |
 | batched numpy FK of the same 16 configurations alone (not used here), p50 | {1e3 * np.median(batched):.3f} ms | — | — |
 | Pinocchio `framesForwardKinematics` of the same 16 configurations, 30 link placements read (not used here), p50 | {1e3 * np.median(pinocchio):.3f} ms | — | — |
 
