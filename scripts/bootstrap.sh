@@ -2,7 +2,8 @@
 # Make the project's virtual environment (.venv) from uv.lock on a fresh machine.
 #   scripts/bootstrap.sh [--extra test]
 # Finds Python 3.12, installs uv if it is missing (into .tools/), syncs .venv exactly to the lock
-# file, and installs the OSMesa library MuJoCo renders with on a machine without a GPU.
+# file, installs the OSMesa library MuJoCo renders with on a machine without a GPU, and the CMU motion
+# capture `omniclone demo` retargets (Debian's assimp-testmodels).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -56,6 +57,18 @@ ensure_osmesa() {
   fi
 }
 
+ensure_demo_bvh() {
+  # `omniclone demo` retargets CMU 01_01.bvh from this package (or any --bvh FILE)
+  if [ -f /usr/share/assimp/models/BVH/01_01.bvh ]; then return; fi
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "bootstrap: installing assimp-testmodels (CMU motion capture for omniclone demo)" >&2
+    apt-get install -y -q assimp-testmodels >/dev/null 2>&1 || { apt-get update -q >/dev/null 2>&1 && apt-get install -y -q assimp-testmodels >/dev/null; } \
+      || echo "bootstrap: warning: could not install assimp-testmodels; run omniclone demo with --bvh FILE" >&2
+  else
+    echo "bootstrap: note: /usr/share/assimp/models/BVH/01_01.bvh is missing; omniclone demo needs it or --bvh FILE (sudo apt-get install assimp-testmodels)" >&2
+  fi
+}
+
 PY="$(find_python)"
 UV="$(find_uv)"
 stamp=".venv/.omniclone-sync"
@@ -67,3 +80,4 @@ if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; th
   echo "bootstrap: .venv synced from uv.lock in $(( $(date +%s) - start )) s" >&2
 fi
 ensure_osmesa
+ensure_demo_bvh

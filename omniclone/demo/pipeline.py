@@ -1,0 +1,221 @@
+"""Runs the demo's stages in order with one progress display (a numbered line per stage with its elapsed time,
+a tqdm bar inside long stages), keeps each stage's result in OUT/stages/<stage>.json (so `--skip` can reuse an
+earlier run's), and ends with the report and a summary."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Callable
+
+from omniclone.demo.config import STAGES, DemoConfig, DemoInputError, resolve_bvh
+
+TITLES = {
+    "retarget": "retarget a human mocap clip to the G1",
+    "record": "stream it over UDP into the omniclone_g1 sim robot and record LeRobot episodes",
+    "vla": "post-train ACT on the episodes and serve it in closed loop",
+    "bench": "mini OmniBench: the default tracker and the hold baseline",
+    "report": "render the robot and write the report",
+}
+
+
+class StageError(RuntimeError):
+    """A stage that failed or cannot run; the message says which and why."""
+
+
+def _bar(desc: str):
+    from tqdm import tqdm
+
+    bar = tqdm(total=0, desc=f"      {desc}", unit="", leave=False, file=sys.stderr, dynamic_ncols=True)
+
+    def update(done: int, total: int) -> None:
+        if bar.total != total:
+            bar.total = total
+            bar.refresh()
+        bar.update(done - bar.n)
+
+    return bar, update
+
+
+@contextmanager
+def _progress(desc: str):
+    bar, update = _bar(desc)
+    try:
+        yield update
+    finally:
+        bar.close()
+
+
+class Demo:
+    def __init__(self, config: DemoConfig, say: Callable[[str], None] = print) -> None:
+        self.config = config
+        self.say = say
+        self.out = Path(config.out)
+        self.results: dict[str, dict] = {}
+        self.timings: dict[str, float] = {}
+        self.status: dict[str, str] = {}
+
+    # -- bookkeeping ----------------------------------------------------------------------------
+
+    def _path(self, stage: str) -> Path:
+        return self.out / "stages" / f"{stage}.json"
+
+    def _load(self, stage: str) -> dict | None:
+        path = self._path(stage)
+        return json.loads(path.read_text()) if path.is_file() else None
+
+    def _save(self, stage: str, result: dict) -> None:
+        path = self._path(stage)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(result, indent=1, default=str))
+
+    def _need(self, stage: str, by: str) -> dict:
+        result = self.results.get(stage)
+        if result is None:
+            raise StageError(f"stage {by} needs the result of stage {stage}, which was skipped and has no earlier result in "
+                             f"{self._path(stage)}; run without --skip {stage} once")
+        return result
+
+    # -- the run ----------------------------------------------------------------------------------
+
+    def run(self) -> dict:
+        os.environ.setdefault("OMP_NUM_THREADS", "1")
+        import torch
+
+        torch.set_num_threads(1)
+        cfg = self.config
+        bvh = resolve_bvh(cfg.bvh) if cfg.runs("retarget") else None
+        self.out.mkdir(parents=True, exist_ok=True)
+        started = time.perf_counter()
+        for k, stage in enumerate(STAGES, 1):
+            head = f"[{k}/{len(STAGES)}] {stage}: {TITLES[stage]}"
+            if not cfg.runs(stage):
+                earlier = self._load(stage)
+                if earlier is not None:
+                    self.results[stage] = earlier
+                self.status[stage] = "skipped (earlier result reused)" if earlier is not None else "skipped"
+                self.say(f"{head} ... {self.status[stage]}")
+                continue
+            self.say(f"{head} ...")
+            _quiet_encoders()
+            t = time.perf_counter()
+            try:
+                result = getattr(self, f"_{stage}")(bvh) if stage == "retarget" else getattr(self, f"_{stage}")()
+            except StageError:
+                raise
+            except Exception as exc:  # noqa: BLE001 - reported with the stage's name; the earlier stages' files stay
+                raise StageError(f"stage {stage} failed: {type(exc).__name__}: {exc}") from exc
+            self.timings[stage] = time.perf_counter() - t
+            self.results[stage] = result
+            self.status[stage] = "ran"
+            if stage != "report":
+                self._save(stage, result)
+            self.say(f"      done in {self.timings[stage]:.1f} s (total {time.perf_counter() - started:.0f} s): {self._line(stage, result)}")
+        summary = {"timings_s": self.timings, "total_s": time.perf_counter() - started, "status": self.status,
+                   "report": self.results.get("report", {}).get("markdown")}
+        (self.out / "demo.json").write_text(json.dumps({"summary": summary, "stages": self.results}, indent=1, default=str))
+        return summary
+
+    # -- stages -------------------------------------------------------------------------------------
+
+    def _retarget(self, bvh: Path) -> dict:
+        from omniclone.demo.stages import retarget_stage
+
+        with _progress("retarget") as progress:
+            return retarget_stage(bvh, self.out / "retarget", progress=progress)
+
+    def _record(self) -> dict:
+        from omniclone.demo.record import record_episodes
+
+        clip = Path(self._need("retarget", "record")["clip"])
+        cfg = self.config
+        with _progress("episodes") as progress:
+            return record_episodes(clip, self.out / "dataset", episodes=cfg.episodes, seconds=cfg.episode_seconds,
+                                   task=cfg.task, progress=progress)
+
+    def _vla(self) -> dict:
+        from omniclone.demo.downscale import downscaled_copy
+        from omniclone.demo.vla import serve_policy, train_act, vla_available
+
+        reason = vla_available()
+        if reason:
+            raise StageError(f"stage vla cannot run: {reason}; pass --skip vla to run the other stages")
+        cfg = self.config
+        dataset = Path(self._need("record", "vla")["root"])
+        train_on = dataset
+        if cfg.act_image_size is not None:
+            train_on = downscaled_copy(dataset, self.out / "vla" / "dataset-small", cfg.act_image_size)
+        with _progress("ACT steps") as progress:
+            trained = train_act(train_on, self.out / "vla" / "act", steps=cfg.act_steps, batch_size=cfg.act_batch_size,
+                                progress=progress)
+        self.say(f"      trained {trained['steps']} steps in {trained['wall_s']:.0f} s (loss {trained['first_loss']:.3g} -> "
+                 f"{trained['last_loss']:.3g}); serving {cfg.serve_seconds:g} s with chunk {cfg.serve_chunk}, exec {cfg.serve_exec}")
+        served = serve_policy(Path(trained["policy"]), self.out / "vla" / "serve", seconds=cfg.serve_seconds,
+                              chunk=cfg.serve_chunk, exec_steps=cfg.serve_exec, task=cfg.task)
+        image = None if cfg.act_image_size is None else list(cfg.act_image_size)
+        return {"train": trained, "serve": served, "train_dataset": str(train_on), "image_size": image}
+
+    def _bench(self) -> dict:
+        from omniclone.demo.stages import bench_stage
+
+        bars: dict[str, tuple] = {}
+
+        def progress(phase: str, done: int, total: int) -> None:
+            if phase not in bars:
+                for bar, _ in bars.values():
+                    bar.close()
+                bars[phase] = _bar(phase)
+            bars[phase][1](done, total)
+
+        try:
+            return bench_stage(self.out / "bench", self.config.bench_clips_per_stratum, workers=self.config.workers, progress=progress)
+        finally:
+            for bar, _ in bars.values():
+                bar.close()
+
+    def _report(self) -> dict:
+        from omniclone.demo.report import write_report
+        from omniclone.demo.stages import tracker_rollout
+
+        retargeted = self._need("retarget", "report")
+        with _progress("render") as progress:
+            rollout = tracker_rollout(Path(retargeted["clip"]), self.out / "media", seconds=self.config.episode_seconds, progress=progress)
+        self.results["rollout"] = rollout
+        self._save("rollout", rollout)
+        timings = dict(self.timings)
+        paths = write_report(self.out, self.results, timings, self.config)
+        return {"rollout": rollout, **{k: str(v) for k, v in paths.items()}}
+
+    @staticmethod
+    def _line(stage: str, r: dict) -> str:
+        if stage == "retarget":
+            return f"{r['frames']} frames at {r['fps']:g} Hz ({r['duration_s']:.1f} s) from {Path(r['bvh']).name}"
+        if stage == "record":
+            return f"{r['episodes']} episodes, {r['frames']} frames at {r['fps']:g} fps in {r['root']}"
+        if stage == "vla":
+            s = r["serve"]
+            return (f"{s['chunks_executed']} chunks executed, {s['executed_steps']} steps, inference p50 "
+                    f"{_ms(s.get('inference_latency_ms_p50'))}, {s['deadline_misses']} deadline misses")
+        if stage == "bench":
+            return "; ".join(f"{p}: SR {100 * o['sr']:.0f} %, {o['falls']} falls of {o['episodes']}" for p, o in r["overall"].items())
+        return f"{r.get('markdown')}"
+
+
+def _quiet_encoders() -> None:
+    """FFmpeg's encoder chatter (x264's statistics) off; LeRobot's imports turn it on."""
+    import av.logging
+
+    av.logging.set_level(av.logging.ERROR)
+
+
+def _ms(v) -> str:
+    return "-" if v is None else f"{v:.0f} ms"
+
+
+def run_demo(config: DemoConfig, say: Callable[[str], None] = print) -> dict:
+    """Run the demo; raises DemoInputError for bad settings and StageError for a stage that fails."""
+    return Demo(config, say).run()

@@ -1,0 +1,89 @@
+"""`omniclone demo` as a user runs it, on tiny settings: every stage for real, then the report's numbers checked
+against the files the stages wrote."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from omniclone.cli import main
+from omniclone.demo.vla import vla_available
+
+pytestmark = pytest.mark.slow
+SECONDS, ACT_STEPS, SERVE_SECONDS = 3, 10, 2
+
+
+@pytest.fixture(scope="module")
+def demo(cmu_bvh, tmp_path_factory) -> dict:
+    out = tmp_path_factory.mktemp("demo") / "out"
+    argv = ["demo", "--out", str(out), "--bvh", str(cmu_bvh), "--episodes", "1", "--episode-seconds", str(SECONDS),
+            "--act-steps", str(ACT_STEPS), "--serve-seconds", str(SERVE_SECONDS), "--bench-clips-per-stratum", "1"]
+    if vla_available():
+        argv += ["--skip", "vla"]  # only until the VLA bridge is merged; test_vla_stage_ran skips with the reason
+    assert main(argv) == 0
+    return {"out": out, "run": json.loads((out / "demo.json").read_text())}
+
+
+def test_every_stage_ran_and_the_report_lists_their_times(demo):
+    run = demo["run"]
+    ran = {s for s, status in run["summary"]["status"].items() if status == "ran"}
+    assert {"retarget", "record", "bench", "report"} <= ran
+    md = (demo["out"] / "report.md").read_text()
+    for stage in ran - {"report"}:
+        assert re.search(rf"\| {stage} \| {run['summary']['timings_s'][stage]:.1f} s \|", md)
+
+
+def test_dataset_has_the_frames_of_50hz_and_the_report_says_so(demo):
+    from lerobot.datasets import LeRobotDataset
+
+    rec = demo["run"]["stages"]["record"]
+    ds = LeRobotDataset("omniclone/demo", root=demo["out"] / "dataset", video_backend="pyav")
+    assert ds.num_episodes == 1 and ds.fps == 50
+    assert 0.85 * SECONDS * 50 <= ds.num_frames <= SECONDS * 50 and ds.num_frames == rec["frames"]
+    assert {"observation.images.head", "observation.state", "action"} <= set(ds.features)
+    md = (demo["out"] / "report.md").read_text()
+    assert f"**1 episodes, {ds.num_frames} frames at 50 fps**" in md
+    p50 = rec["teleop_latency_ms"]["capture_to_release"]["p50"]
+    assert f"| {p50:.1f} ms |" in md
+
+
+def test_bench_table_has_both_policies_and_hold_scores_zero(demo):
+    bench = demo["run"]["stages"]["bench"]
+    assert set(bench["overall"]) == {"default", "hold"}
+    assert bench["overall"]["hold"]["sr"] == 0.0 and bench["overall"]["hold"]["episodes"] == 18
+    md = (demo["out"] / "report.md").read_text()
+    row = re.search(r"^\| hold \| 18 \| ([0-9.]+) \| (\d+) \|", md, re.M)
+    assert row and float(row.group(1)) == 0.0 and int(row.group(2)) == bench["overall"]["hold"]["falls"]
+    assert re.search(r"^\| default \| 18 \| ", md, re.M)
+
+
+def test_report_files_exist_and_the_html_is_self_contained(demo):
+    out = demo["out"]
+    html = (out / "report.html").read_text()
+    for name in ("robot.mp4", "robot.gif", "reference.mp4", "head_camera.png"):
+        assert (out / "media" / name).stat().st_size > 10_000
+    assert html.count("data:image/gif;base64,") == 1 and html.count("data:video/mp4;base64,") == 2
+    assert html.count("data:image/png;base64,") >= 3  # head camera and the two radar plots
+    assert "src=\"media/" not in html and "src=\"/" not in html
+    act = demo["run"]["stages"]["report"]["rollout"]["act_ms"]
+    assert act["n"] == SECONDS * 50 and f"| {act['p50']:.2f} ms |" in (out / "report.md").read_text()
+
+
+def test_vla_stage_ran(demo):
+    reason = vla_available()
+    if reason:
+        pytest.skip(f"stage 3 needs the VLA bridge: {reason}")
+    vla = demo["run"]["stages"]["vla"]
+    train, serve = vla["train"], vla["serve"]
+    assert train["type"] == "act" and train["chunk_size"] == 16 and len(train["losses"]) >= 2
+    assert np.isfinite(train["last_loss"]) and train["last_loss"] < train["first_loss"]
+    assert serve["chunk"] == 16 and serve["exec"] == 8
+    assert serve["ticks"] >= 0.9 * SERVE_SECONDS * 50 and serve["chunks_received"] >= 1
+    assert serve["inference_latency_ms_p50"] > 0 and serve["inference_errors"] == 0
+    md = (demo["out"] / "report.md").read_text()
+    assert f"| control ticks (50 Hz) | {serve['ticks']} |" in md
+    assert Path(train["policy"], "config.json").is_file()
