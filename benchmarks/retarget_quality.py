@@ -23,21 +23,19 @@ import dataclasses  # noqa: E402
 import numpy as np  # noqa: E402
 
 from _report import shared_data, verdict, write_section  # noqa: E402
+from omniclone.demo.config import ASSIMP_BVH_DIR  # noqa: E402
 from omniclone.embodiment import TRACKED_BODY_INDICES  # noqa: E402
 from omniclone.retarget import OFFLINE_CONFIG, load_human_motion, motion_quality, retarget  # noqa: E402
 from omniclone.retarget.skeleton import KP  # noqa: E402
-
-ASSIMP_DIR = Path("/usr/share/assimp-testmodels")
-
 
 def bvh_files() -> list[Path]:
     files = []
     data = shared_data()
     if data is not None:
         files += sorted((data / "bvh").glob("*.bvh"))
-    if ASSIMP_DIR.is_dir():
+    if ASSIMP_BVH_DIR.is_dir():
         known = {f.name for f in files}
-        files += [f for f in sorted(ASSIMP_DIR.rglob("*.bvh")) if f.name not in known]
+        files += [f for f in sorted(ASSIMP_BVH_DIR.rglob("*.bvh")) if f.name not in known]
     return files
 
 

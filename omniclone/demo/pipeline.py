@@ -206,10 +206,24 @@ class Demo:
 
 
 def _quiet_encoders() -> None:
-    """FFmpeg's encoder chatter (x264's statistics) off; LeRobot's imports turn it on."""
+    """FFmpeg's encoder chatter (x264's statistics) and LeRobot's torchcodec fallback warning off.
+
+    LeRobot's video encoder hands FFmpeg's logging back to FFmpeg's own callback after each
+    episode (`av.logging.restore_default_callback`), which prints at INFO; in the demo's process
+    that hand-back re-installs PyAV's callback at ERROR instead.
+    """
+    import logging
+
     import av.logging
 
+    logging.getLogger("lerobot.utils.import_utils").setLevel(logging.ERROR)
     av.logging.set_level(av.logging.ERROR)
+    if not getattr(av.logging.restore_default_callback, "_omniclone_quiet", False):
+        def restore_quietly() -> None:
+            av.logging.set_level(av.logging.ERROR)
+
+        restore_quietly._omniclone_quiet = True
+        av.logging.restore_default_callback = restore_quietly
 
 
 def _ms(v) -> str:
