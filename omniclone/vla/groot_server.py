@@ -83,7 +83,11 @@ class GR00TPolicyServer:
         self.socket = self.context.socket(zmq.REP)
         self.socket.setsockopt(zmq.LINGER, 0)
         endpoint = f"tcp://{host}:{port}" if port else f"tcp://{host}:*"
-        self.socket.bind(endpoint)
+        try:
+            self.socket.bind(endpoint)
+        except Exception:
+            self.socket.close(linger=0)
+            raise
         self.host = host
         self.port = int(self.socket.getsockopt_string(zmq.LAST_ENDPOINT).rsplit(":", 1)[1])
         self.running = False

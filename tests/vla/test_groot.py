@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import time
 
 import msgpack
 import numpy as np
@@ -200,8 +201,17 @@ def test_a_silent_server_times_out_and_the_client_recovers(rng):
     client = GR00TClient("127.0.0.1", port, timeout_s=0.2)
     with pytest.raises(PolicyError, match="no reply"):
         client.ping() or client.call("ping", requires_input=False)
-    mute.close(linger=0)
-    with GR00TPolicyServer(ChunkPolicyService(EchoPolicy()), port=port).start():
+    mute.close(linger=0)  # zmq unbinds in its I/O thread: the port frees a moment later
+    deadline = time.monotonic() + 5.0
+    while True:
+        try:
+            server = GR00TPolicyServer(ChunkPolicyService(EchoPolicy()), port=port)
+            break
+        except zmq.ZMQError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.05)
+    with server.start():
         assert client.ping()  # a fresh REQ socket after the timeout
     client.close()
     with pytest.raises(PolicyError, match="no GR00T policy server answers"):
