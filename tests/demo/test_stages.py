@@ -48,7 +48,8 @@ def test_record_stage_writes_a_50hz_lerobot_dataset_from_the_udp_stream(recorded
     # every command came through the teleop receiver: frames were sent, accepted, and released with their stamps
     assert r["receiver"]["accepted"] == r["frames_sent"] > 100 and r["receiver"]["rejected"] == 0
     lat = r["teleop_latency_ms"]
-    assert lat["capture_to_release"]["n"] >= 0.9 * r["frames"]
+    # one latency sample per frame released fresh; a loop period that runs long releases the newer of two due frames
+    assert lat["capture_to_release"]["n"] >= 0.75 * r["frames"]
     assert 15 < lat["capture_to_release"]["p50"] < 60  # the 2-frame FIFO's deliberate ~20-40 ms plus transport
     assert lat["network"]["p50"] < 5
     assert r["robot"]["controller"] == "tracker" and r["robot"]["camera_frames"] > 60
