@@ -50,6 +50,8 @@ def register(subparsers) -> None:
     serve.add_argument("--log", metavar="FILE", help="JSONL log (default outputs/teleop/serve-<time>.jsonl); a .summary.json is written beside it")
     serve.add_argument("--no-log", action="store_true", help="write no log")
     serve.add_argument("--realtime", action="store_true", help="run the control loop (and the receiving thread, one level below) under SCHED_FIFO where permitted")
+    serve.add_argument("--no-phase-lock", action="store_true",
+                       help="keep the loop's phase fixed (default: shift it, at most 0.25 ms per tick, so ticks land ~2 ms after frames fall due)")
     serve.add_argument("--quiet", action="store_true", help="no live summary line")
     serve.set_defaults(handler=_serve)
 
@@ -132,6 +134,7 @@ def _serve(args: argparse.Namespace) -> int:
     from omniclone.teleop.controllers import DEFAULT_CONTROLLER, make_controller, parse_options
     from omniclone.teleop.receiver import ReceiverConfig
     from omniclone.teleop.robot import make_robot
+    from omniclone.teleop.phase import PhaseLockConfig
     from omniclone.teleop.server import ServerConfig, TeleopServer
     from omniclone.teleop.supervisor import SupervisorConfig
 
@@ -159,6 +162,7 @@ def _serve(args: argparse.Namespace) -> int:
         rate_hz=args.rate,
         realtime=args.realtime,
         log_path=log,
+        phase_lock=PhaseLockConfig(enabled=not args.no_phase_lock),
     )
     robot = make_robot(args.robot)
     try:

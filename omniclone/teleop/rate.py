@@ -47,6 +47,10 @@ class FixedRateClock:
         self.overruns = 0  # ticks that woke a full period or more late
         self.missed = 0  # deadlines skipped in all
 
+    def shift(self, ns: int) -> None:
+        """Move every future deadline by `ns` (negative: earlier); a phase change, not a rate change."""
+        self.start_ns += int(ns)
+
     def wait(self) -> Tick:
         """Block until the next deadline; returns it with the actual wake time."""
         deadline = self.start_ns + self.index * self.period_ns

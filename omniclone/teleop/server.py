@@ -27,6 +27,7 @@ from omniclone.teleop.clock import monotonic_ns
 from omniclone.teleop.latency import LatencyStats
 from omniclone.teleop.rate import DEFAULT_SPIN_S, FixedRateClock, set_realtime_priority, set_timer_slack
 from omniclone.teleop.receiver import Receiver, ReceiverConfig
+from omniclone.teleop.phase import PhaseLock, PhaseLockConfig
 from omniclone.teleop.reference import FrameKinematics
 from omniclone.teleop.robot import TeleopRobot
 from omniclone.teleop.supervisor import TRACKING, ReferenceSupervisor, SupervisorConfig
@@ -45,6 +46,7 @@ class ServerConfig:
     log_path: Path | None = None  # JSONL: start, every tick, mode changes, summaries, end
     summary_every_s: float = 1.0
     keep_history: bool = False  # keep a TickRecord per tick in memory (tests, analysis)
+    phase_lock: PhaseLockConfig = field(default_factory=PhaseLockConfig)  # align ticks to the stream's due instants
 
 
 @dataclass
@@ -86,6 +88,7 @@ class TeleopServer:
         self.history: list[TickRecord] = []
         self.supervisor: ReferenceSupervisor | None = None
         self.clock: FixedRateClock | None = None
+        self.phase: PhaseLock | None = None
         self.controller_errors = 0
         self.last_controller_error = ""
         self.priority = "normal priority"
@@ -125,6 +128,7 @@ class TeleopServer:
         gc.collect()
         gc.freeze()  # everything built so far is permanent: keep the collector's pauses short
         clock = self.clock = FixedRateClock(cfg.rate_hz, spin_s=cfg.spin_s)
+        phase = self.phase = PhaseLock(clock.period_ns, cfg.phase_lock)
         self._started_ns = clock.start_ns
         end_ns = clock.start_ns + int(duration_s * 1e9) if duration_s is not None else None
         summary_every = max(1, int(round(cfg.summary_every_s * cfg.rate_hz)))
@@ -137,6 +141,9 @@ class TeleopServer:
                     break
                 now = tick.woke_ns
                 btick = self.buffer.tick(now, horizon)
+                current = btick.current
+                if btick.fresh and not btick.skipped and current is not None and current.stamps.buffered <= current.due_ns:
+                    clock.shift(phase.shift_for(now - current.due_ns, current.session))  # on-time frames only: late ones carry the link's jitter
                 head = None
                 try:
                     window = supervisor.step(now, btick, self.receiver.last_accepted_ns, state, horizon)
@@ -204,6 +211,9 @@ class TeleopServer:
             "receiver_priority": self.receiver.priority,
             "ticks": clock.index if clock else 0,
             "overruns": clock.overruns if clock else 0,
+            "phase_lock": {"enabled": self.config.phase_lock.enabled, "updates": self.phase.updates if self.phase else 0,
+                           "acquisitions": self.phase.acquisitions if self.phase else 0,
+                           "total_shift_ms": round(self.phase.total_shift_ns / 1e6, 3) if self.phase else 0.0},
             "missed_deadlines": clock.missed if clock else 0,
             "controller": type(self.controller).__name__,
             "controller_errors": self.controller_errors,

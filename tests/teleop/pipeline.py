@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 from omniclone.controller import JointReplayController
 from omniclone.teleop.faults import FaultConfig, FaultRelay
+from omniclone.teleop.phase import PhaseLockConfig
 from omniclone.teleop.receiver import ReceiverConfig
 from omniclone.teleop.robot import SimRobot
 from omniclone.teleop.sender import SendReport, Sender, stream
@@ -52,10 +53,12 @@ def run_pipeline(
     buffer_frames: int = 2,
     phase_ms: float | None = None,
     tail_s: float = 0.4,
+    phase_lock: bool = True,
 ) -> Pipeline:
     """Serve for the whole run, stream a looping clip for `send_s`; with `phase_ms`, the sender ticks that long after the server."""
     server = TeleopServer(
-        ServerConfig(receiver=ReceiverConfig(listen=("127.0.0.1", 0)), supervisor=supervisor, buffer_frames=buffer_frames, keep_history=True, realtime=REALTIME),
+        ServerConfig(receiver=ReceiverConfig(listen=("127.0.0.1", 0)), supervisor=supervisor, buffer_frames=buffer_frames, keep_history=True, realtime=REALTIME,
+                     phase_lock=PhaseLockConfig(enabled=phase_lock)),
         JointReplayController(),
         SimRobot(),
         summary_stream=None,

@@ -39,7 +39,7 @@ def _check_period(p, seconds):
 
 
 def test_clean_link_delivers_every_frame_exactly_with_the_fifo_delay():
-    p = run_pipeline(2.0, phase_ms=7.0, tail_s=0.7)
+    p = run_pipeline(2.0, phase_ms=7.0, tail_s=0.7, phase_lock=False)
     r = p.report
     _check_period(p, 3.3)
     assert r["receiver"]["accepted"] == p.sent.frames == r["receiver"]["datagrams"] > 90
@@ -52,6 +52,22 @@ def test_clean_link_delivers_every_frame_exactly_with_the_fifo_delay():
     assert lat["overhead_p50_ms"] < 5.0 and r["latency_exact_clock"]
     modes = [c["new"] for c in r["mode_changes"]]
     assert modes == [TRACKING, SAFE_HOLD]  # the stream ended: stale timeout, safe hold
+
+
+def test_phase_lock_moves_the_ticks_to_just_after_frames_fall_due():
+    p = run_pipeline(3.0, phase_ms=7.0, tail_s=0.7)
+    r = p.report
+    _check_period(p, 4.3)
+    sequences = _check_targets_follow_frames_or_hold(p)
+    assert len(sequences) >= p.sent.frames - 3
+    # each frame falls due 7 ms after a tick and waited 13 ms for the next; 9 ms later, ticks land 2 ms after it
+    assert 7.5 < r["phase_lock"]["total_shift_ms"] < 10.5
+    assert r["phase_lock"]["acquisitions"] == 1  # the stream's first on-time frame set the phase in one move
+    periods = np.diff([h.deadline_ns for h in p.server.history]) / 1e6
+    moved = np.abs(periods - 20.0) > 0.25 + 1e-6
+    assert moved.sum() == 1 and 7.5 < periods[moved][0] - 20.0 < 10.5  # that one move; otherwise 0.25 ms at most
+    lat = r["latency"]
+    assert lat["end_to_end_p50_ms"] < 27.0 and lat["end_to_end_p99_ms"] < 30.0  # 20 ms FIFO + ~2 ms + the loop's work
 
 
 def test_faulty_link_never_misses_a_period_and_counts_what_happened():
