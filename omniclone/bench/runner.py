@@ -55,8 +55,7 @@ def _policy_file(policy: PolicySpec) -> Path | None:
     return None
 
 
-def _provenance(policy_digest: str, clip_path: Path, spec: str) -> str:
-    clip_digest = _file_digest(clip_path) if clip_path.is_file() else "missing"
+def _provenance(policy_digest: str, clip_digest: str, spec: str) -> str:
     return hashlib.sha256(f"{spec}\0{policy_digest}\0{clip_digest}".encode()).hexdigest()[:16]
 
 
@@ -119,11 +118,12 @@ def run_benchmark(
     (out / "run.json").write_text(json.dumps({"suite": str(suite.resolve()), "policies": {p.name: p.spec for p in policies}}, indent=1))
     results: dict[str, list[EpisodeResult]] = {p.name: [] for p in policies}
     todo: list[EpisodeTask] = []
+    clip_digests = {e.id: _file_digest(suite / e.path) if (suite / e.path).is_file() else "missing" for e in entries}
     for policy in policies:
         policy_file = _policy_file(policy)
         policy_digest = _file_digest(policy_file) if policy_file is not None and policy_file.is_file() else ""
         for entry in entries:
-            task = EpisodeTask(str(suite), entry, policy, _provenance(policy_digest, suite / entry.path, policy.spec))
+            task = EpisodeTask(str(suite), entry, policy, _provenance(policy_digest, clip_digests[entry.id], policy.spec))
             done = load_episode(task.result_path(out), task.provenance) if task.result_path(out).is_file() else None
             if done is not None:
                 results[policy.name].append(done)
