@@ -2,9 +2,12 @@
 and — while LeRobot's own record loop writes a crash-safe dataset (h264 ultrafast, streaming) —
 control-loop deadline misses.
 
-Two runs, both with the robot's rendered head camera and the default teleoperator clip:
-1. `robot`: LeRobot's record loop without a dataset for 20 s (what lerobot-teleoperate does);
-2. `recording`: the same loop writing episodes, 60 s in all (3 episodes of 20 s).
+Runs, all with the robot's rendered head camera and the default teleoperator clip:
+1. `alone`: the robot with nobody reading it, 20 s;
+2. `robot`: LeRobot's record loop without a dataset for 20 s (what lerobot-teleoperate does);
+3. `recording`: the same loop writing episodes, 60 s in all (3 episodes of 20 s);
+4. `recording, thread`: the same with the camera rendered in a thread of the robot's process
+   (`camera_process=False`, the earlier design), the baseline for the render worker process.
 
 Goals (issue 7): the simulated robot with its 30 Hz camera keeps real time; 0 deadline misses at
 50 Hz in a 60 s recording. Other helpers share this 2-core machine: the load average is reported.
@@ -24,7 +27,7 @@ from _report import verdict, write_section  # noqa: E402
 EVENTS = {"exit_early": False, "stop_recording": False, "rerecord_episode": False}
 
 
-def session(seconds: float, episodes: int, root: Path | None, caller: bool = True) -> dict:
+def session(seconds: float, episodes: int, root: Path | None, caller: bool = True, camera_process: bool = True) -> dict:
     from lerobot.configs.video import RGBEncoderConfig
     from lerobot.datasets import LeRobotDataset
     from lerobot.processor import make_default_processors
@@ -33,7 +36,7 @@ def session(seconds: float, episodes: int, root: Path | None, caller: bool = Tru
 
     from omniclone.collect import OmniCloneG1, OmniCloneG1Config, OmniCloneTeleop, OmniCloneTeleopConfig
 
-    robot = OmniCloneG1(OmniCloneG1Config(min_free_disk_mb=100))
+    robot = OmniCloneG1(OmniCloneG1Config(min_free_disk_mb=100, camera_process=camera_process))
     teleop = OmniCloneTeleop(OmniCloneTeleopConfig())
     dataset = None
     if root is not None:
@@ -72,11 +75,13 @@ def main() -> None:
         alone = session(20.0, 1, None, caller=False)
         robot = session(20.0, 1, None)
         rec = session(60.0, 3, Path(tmp) / "ds")
-    for name, s in (("alone", alone), ("robot", robot), ("recording", rec)):
+        rec_thread = session(60.0, 3, Path(tmp) / "ds_thread", camera_process=False)
+    for name, s in (("alone", alone), ("robot", robot), ("recording", rec), ("recording, thread", rec_thread)):
         print(name, json.dumps({k: s[k] for k in ("realtime_factor", "camera_fps_sim_time", "camera_mean_render_ms", "camera_dropped",
                                                   "ticks", "deadline_misses", "tick_ms_p99", "wake_late_ms_p99", "observation_drops", "load")}))
     body = "\n".join([
-        "Sim back-end, head camera rendered (MuJoCo, OSMesa, one llvmpipe thread) at 30 Hz of simulation time, default "
+        "Sim back-end, head camera rendered (MuJoCo, OSMesa, one llvmpipe thread) at 30 Hz of simulation time in a worker "
+        "process of its own (the default; last row: in a thread of the robot's process, the earlier design), default "
         "teleoperator clip, controller " + f"`{robot['controller']}`, LeRobot 0.6.1's `record_loop` at 50 Hz driving it in-process.",
         "",
         "| run | wall s | sim s / wall s | camera frames per sim s | render ms (mean) | captures dropped | ticks | deadline misses | tick p99 ms | wake-up late p99 ms | observations dropped | load avg (1 min) |",
@@ -86,14 +91,16 @@ def main() -> None:
             f"{s['camera_dropped']} | {s['ticks']} | {s['deadline_misses']} | {s['tick_ms_p99']:.2f} | {s['wake_late_ms_p99']:.2f} | "
             f"{s['observation_drops']} | {s['load'][0]:.1f} -> {s['load'][1]:.1f} |"
             for name, s in (("robot + camera on its own, no caller (20 s)", alone), ("driven by LeRobot's loop, no dataset (20 s)", robot),
-                            ("recording 3 x 20 s, h264 ultrafast streaming, 2 threads", rec))
+                            ("recording 3 x 20 s, h264 ultrafast streaming, 2 threads", rec),
+                            ("same recording, camera rendered in a thread (baseline)", rec_thread))
         ],
         "",
         f"The robot keeps real time on its own (sim s / wall s >= 0.99 with >= 29.5 camera frames per sim second): "
         f"{verdict(min(alone['realtime_factor'] / 0.99, alone['camera_fps_sim_time'] / 29.5), 1.0)}. "
         "Driven by LeRobot's loop it runs at the pace of that loop (below, when the loaded machine slows the loop down). "
         f"Deadline misses in the 60 s recording: {rec['deadline_misses']}; goal 0: {verdict(-rec['deadline_misses'], 0)}. "
-        f"Frames recorded: {rec['frames_recorded']} of 3000 ticks' worth.",
+        f"Frames recorded: {rec['frames_recorded']} of 3000 ticks' worth. "
+        f"Baseline in the same run, camera rendered in a thread: {rec_thread['deadline_misses']} misses, tick p99 {rec_thread['tick_ms_p99']:.2f} ms.",
         "A deadline miss is a tick that finished after the next one was due (20 ms). When the caller falls behind, the "
         "sim back-end stretches its ticks (up to 4x) instead of dropping observations, so a real-time factor below 1 "
         "means the machine could not keep up, not lost data. The load average counts other helpers' jobs on the same 2 cores.",

@@ -29,6 +29,9 @@ class OmniCloneG1Config(RobotConfig):
     # capture time, for synchronisation checks) or "none".
     camera: str = "render"
     camera_fps: float = CAMERA_HZ
+    # Render the sim head camera in a worker process of its own (default), so rendering never holds
+    # this process's GIL and delays the control thread; false renders in a thread of this process.
+    camera_process: bool = True
     # Seconds without a new action before the robot moves to the safe hold (default standing pose).
     command_timeout_s: float = 0.25
     # Seconds over which the reference moves into the hold, and back to the commands when they resume.

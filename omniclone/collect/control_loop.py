@@ -38,6 +38,7 @@ from omniclone.collect.safety import TargetLimits, Targets
 from omniclone.controller.base import Controller
 from omniclone.embodiment.state import RobotState
 from omniclone.embodiment.timing import POLICY_DT
+from omniclone.motion.frame import ReferenceFrame
 
 logger = logging.getLogger(__name__)
 
@@ -196,6 +197,17 @@ class ControlLoop:
         self._thread = threading.Thread(target=self._run, name="omniclone-control", daemon=True)
         self._thread.start()
 
+    def _warm_up(self) -> None:
+        """One untimed controller call on the current pose: a policy's first run (ONNX session, per-thread FK model)
+        takes ~100 ms, which as the first tick would be a deadline miss and cost the robot clock that much."""
+        state = self.backend.read_state()
+        z3, z29 = np.zeros(3), np.zeros_like(state.joint_pos)
+        pose = ReferenceFrame(state.time, np.asarray(state.root_pos, float), np.asarray(state.root_quat, float),
+                              np.asarray(state.joint_pos, float), z29, z3, z3)
+        window = [pose] * (self.controller.horizon + 1)
+        self.controller.reset(state, window)
+        self.controller.act(state, window)
+
     def stop(self) -> None:
         self._stop.set()
         if self._thread is not None:
@@ -213,6 +225,10 @@ class ControlLoop:
 
     def _run(self) -> None:
         self.priority_set = raise_thread_priority(self.priority, "control")
+        try:
+            self._warm_up()  # in this thread: what the controller builds per thread (its FK's MjData) is built here
+        except Exception as exc:  # noqa: BLE001 - the first real tick reports the same failure
+            logger.warning("omniclone_g1: controller warm-up failed: %r", exc)
         period = self.period
         due = time.perf_counter()
         self.started_wall = due

@@ -16,7 +16,7 @@ a recorder killed with SIGKILL therefore loses every episode of the session. For
 
 So a kill at any moment — mid-episode or mid-save — leaves every earlier episode loadable by
 `LeRobotDataset`. It also checks the storage before recording starts (root writable, enough free
-space) and writes `meta/modality.json` (GR00T layout). `install()` hooks `LeRobotDataset.create` and
+space, fps equal to the 50 Hz control rate) and writes `meta/modality.json` (GR00T layout). `install()` hooks `LeRobotDataset.create` and
 `LeRobotDataset.resume`, which is how `lerobot-record` gets all of this: `OmniCloneG1()` installs it.
 Datasets of other robots are not touched.
 """
@@ -46,6 +46,8 @@ from lerobot.utils.constants import HF_LEROBOT_HOME
 
 from omniclone.collect.config_omniclone_g1 import ROBOT_TYPE
 from omniclone.collect.layout import modality
+from omniclone.embodiment.timing import POLICY_HZ
+from omniclone.teleop.rate import current_scheduling, restore_scheduling
 
 logger = logging.getLogger(__name__)
 
@@ -57,6 +59,19 @@ ON_DISK_FILE_SIZE_MB = 1  # what info.json records for the per-episode file limi
 
 class DatasetStorageError(RuntimeError):
     """The dataset root cannot take a recording (not writable, not enough free space)."""
+
+
+class DatasetRateError(ValueError):
+    """The dataset's fps is not the robot's control rate: its rows would carry wrong timestamps."""
+
+
+def check_rate(fps: float, where: str) -> None:
+    """An `omniclone_g1` dataset has one row per 50 Hz control tick, so its fps must be 50."""
+    if fps != POLICY_HZ:
+        raise DatasetRateError(
+            f"{where}: omniclone_g1 records one row per control tick at {POLICY_HZ:g} Hz, so the dataset's fps must be "
+            f"{POLICY_HZ:g} (--dataset.fps={POLICY_HZ:g}), got {fps}; rows at another fps would be stamped with the wrong times"
+        )
 
 
 class DurabilityError(RuntimeError):
@@ -195,7 +210,12 @@ def _save_episode_data(writer, episode_buffer: dict) -> dict:
     stage = _ACTIVE[Path(writer._root).absolute()]
     hf_features = get_hf_features_from_features(meta.features)
     ep_dict = {key: episode_buffer[key] for key in hf_features}
-    table = embed_images(datasets.Dataset.from_dict(ep_dict, features=hf_features, split="train")).with_format("arrow")[:]
+    dataset = datasets.Dataset.from_dict(ep_dict, features=hf_features, split="train")
+    if meta.image_keys:
+        # Only `image` features carry bytes to embed. The per-row map costs ~80 ms under the GIL per episode,
+        # which the 50 Hz control thread would wait through: skipped for video and numeric features.
+        dataset = embed_images(dataset)
+    table = dataset.with_format("arrow")[:]
     previous = writer._latest_episode
     if previous is None and meta.episodes is not None and len(meta.episodes) > 0:
         previous = meta.episodes[-1]
@@ -224,6 +244,7 @@ def _save_episode(writer, original, episode_data: dict | None = None, parallel_e
     stage = _Stage(root)
     _ACTIVE[root] = stage
     episode = meta.total_episodes
+    scheduling = current_scheduling()
     try:
         original(episode_data, parallel_encoding)
         saved_root = meta.root
@@ -243,7 +264,19 @@ def _save_episode(writer, original, episode_data: dict | None = None, parallel_e
         raise
     finally:
         _ACTIVE.pop(root, None)
+        restore_scheduling(scheduling)  # SVT-AV1 run as root leaves the encoding thread at SCHED_FIFO 99
     stage.commit()
+
+
+def _warn_realtime_encoder(vcodec: str) -> None:
+    """SVT-AV1 (LeRobot's default codec) run as root puts its ~40 encoder threads and the thread that
+    encodes under SCHED_FIFO 99, above the robot's 50 Hz control thread: say so, and what to use instead."""
+    if "svtav1" in str(vcodec) and hasattr(os, "geteuid") and os.geteuid() == 0:
+        logger.warning(
+            "omniclone_g1: recording as root with vcodec=%s: SVT-AV1 runs its encoder threads at real-time priority 99, "
+            "above the control thread, which then misses deadlines while video encodes. Record with "
+            "--dataset.rgb_encoder.vcodec=h264 --dataset.streaming_encoding=true (measured in docs/benchmarks.md), "
+            "or not as root.", vcodec)
 
 
 def make_durable(dataset: LeRobotDataset) -> LeRobotDataset:
@@ -259,6 +292,7 @@ def make_durable(dataset: LeRobotDataset) -> LeRobotDataset:
             "later batch: episodes would not be atomic. Use --dataset.video_encoding_batch_size=1 "
             "(and --dataset.streaming_encoding=true for instant saves)"
         )
+    _warn_realtime_encoder(writer._rgb_encoder.vcodec)
     _hook_metadata_writers()
     root = Path(dataset.root)
     shutil.rmtree(root / STAGING_DIR, ignore_errors=True)  # left by a recorder killed mid-save
@@ -296,6 +330,7 @@ def install(min_free_mb: float = 1024.0) -> None:
         ours = bound.get("robot_type") == ROBOT_TYPE
         if ours:
             root = bound.get("root") or HF_LEROBOT_HOME / bound["repo_id"]
+            check_rate(bound["fps"], f"dataset {root}")
             check_storage(root, _settings["min_free_mb"])
             if Path(root).exists():
                 raise DatasetStorageError(f"cannot record into {root}: it already exists (choose a new root, or resume)")
@@ -306,7 +341,9 @@ def install(min_free_mb: float = 1024.0) -> None:
         bound = resume_sig.bind(cls, *args, **kwargs).arguments
         if bound.get("root"):
             info = Path(bound["root"]) / INFO_PATH
-            if info.is_file() and json.loads(info.read_text()).get("robot_type") == ROBOT_TYPE:
+            on_disk = json.loads(info.read_text()) if info.is_file() else {}
+            if on_disk.get("robot_type") == ROBOT_TYPE:
+                check_rate(on_disk.get("fps"), f"dataset {bound['root']} (meta/info.json field fps)")
                 check_storage(bound["root"], _settings["min_free_mb"])
         dataset = original_resume(cls, *args, **kwargs)
         return make_durable(dataset) if dataset.meta.robot_type == ROBOT_TYPE else dataset

@@ -4,10 +4,15 @@ Physics: each `write_targets` holds the PD targets for one 20 ms period (4 physi
 PD at physics rate), so the robot clock is simulation time. Camera: a capture is due every
 1/30 s of simulation time; it happens at the first physics step at or after that instant (capture
 times fall on the 5 ms physics grid, within 5 ms of the nominal 30 Hz instants, and are stamped
-exactly). The control thread only copies the pose (qpos) at a capture; a camera thread renders it
-offscreen with its own `MjData` and GL context, so rendering (~15 ms) never delays a control tick.
-Captures wait in a queue of 3; when the renderer falls that far behind the oldest is dropped and
-counted (the camera then delivers fewer frames, as a real one would under load).
+exactly). The control thread only copies the pose (qpos) at a capture; a camera thread hands it to
+a render worker process (`omniclone.sim.render_process`, its own `MjData` and GL context) and waits
+for the image. In a process of its own, rendering (~15 ms with OSMesa) never holds this process's
+GIL, which held a control tick up by up to 7 ms when the camera rendered in a thread here
+(`camera_process=False` keeps that mode). Captures wait in a queue of 3; when the renderer falls
+that far behind the oldest is dropped and counted (the camera then delivers fewer frames, as a
+real one would under load). The worker runs at normal priority on purpose: a real-time renderer
+would preempt the threads of this process that hold the GIL while the control thread waits for it
+(measured: more deadline misses under load, not fewer).
 
 Hands: the G1's MJCF has no hands, so the two Inspire hands are simulated as commanded-position
 actuators with a first-order response, h' = (u - h) / tau (tau = `hand_time_constant_s`).
@@ -34,6 +39,7 @@ from omniclone.embodiment.hands import HAND_DEFAULT
 from omniclone.embodiment.state import RobotState
 from omniclone.embodiment.timing import CAMERA_HZ, DECIMATION, POLICY_DT
 from omniclone.sim.g1sim import G1Sim, G1SimConfig
+from omniclone.sim.render_process import RenderProcess
 
 CAMERA_MODES: tuple[str, ...] = ("render", "synthetic", "none")
 
@@ -85,11 +91,13 @@ class SimBackend:
     max_clock_slew = 3.0  # simulation time may run up to 4x slower than wall time when the CPU is starved
 
     def __init__(self, camera: str = "render", camera_hz: float = CAMERA_HZ, hand_time_constant_s: float = 0.1,
-                 height: int = H.HEAD_CAMERA_HEIGHT, width: int = H.HEAD_CAMERA_WIDTH, camera_priority: int = 0) -> None:
+                 height: int = H.HEAD_CAMERA_HEIGHT, width: int = H.HEAD_CAMERA_WIDTH, camera_priority: int = 0,
+                 camera_process: bool = True) -> None:
         if camera not in CAMERA_MODES:
             raise ValueError(f"omniclone_g1 sim: camera must be one of {CAMERA_MODES}, got {camera!r}")
         self.camera_mode = camera
         self.camera_priority = camera_priority  # SCHED_FIFO priority of the camera thread (0: normal)
+        self.camera_process = camera_process  # render in a worker process (True) or in the camera thread
         self.camera_hz = camera_hz
         self.camera_shape = (height, width, 3)
         self.camera: FrameTimeline | None = None if camera == "none" else FrameTimeline()
@@ -100,6 +108,7 @@ class SimBackend:
         self._next_capture = 0
         self._camera_error: BaseException | None = None
         self.render_seconds = 0.0
+        self.render_pid: int | None = None  # the render worker process, while it runs
         self.frames = 0
         self.capture_times: list[float] = []  # robot-clock time of every capture, in order
         self.delivered: list[tuple[int, float]] = []  # (capture index, time) of every frame that reached `camera`
@@ -120,7 +129,11 @@ class SimBackend:
             ready = threading.Event()
             self._thread = threading.Thread(target=self._camera_loop, args=(ready,), name="omniclone-sim-camera", daemon=True)
             self._thread.start()
-            ready.wait(timeout=30.0)
+            ready.wait(timeout=90.0)
+            if self._camera_error is not None:
+                self.disconnect()
+                raise RuntimeError(f"omniclone_g1 sim: the head camera failed to start ({self._camera_error}); "
+                                   "camera=synthetic or camera=none run without rendering") from self._camera_error
             self._maybe_capture()  # the frame at t = 0
 
     def disconnect(self) -> None:
@@ -177,7 +190,10 @@ class SimBackend:
             height, width, _ = self.camera_shape
             model = self.sim.model
             data = mujoco.MjData(model)
-            if self.camera_mode == "render":
+            if self.camera_mode == "render" and self.camera_process:
+                renderer = RenderProcess(model, H.HEAD_CAMERA_NAME, height, width, configure=_normal_scheduling)
+                self.render_pid = renderer.pid
+            elif self.camera_mode == "render":
                 renderer = mujoco.Renderer(model, height, width)
             ready.set()
             while True:
@@ -186,7 +202,9 @@ class SimBackend:
                     return
                 index, t, qpos = item
                 start = time.perf_counter()
-                if renderer is not None:
+                if isinstance(renderer, RenderProcess):
+                    image = renderer.render(qpos)
+                elif renderer is not None:
                     data.qpos[:] = qpos
                     mujoco.mj_kinematics(model, data)
                     mujoco.mj_comPos(model, data)
@@ -205,12 +223,19 @@ class SimBackend:
         finally:
             if renderer is not None:
                 renderer.close()
+            self.render_pid = None
+
+
+def _normal_scheduling(pid: int) -> None:
+    """Normal (SCHED_OTHER) scheduling for the render worker, which would inherit the camera thread's real-time priority."""
+    if hasattr(os, "sched_setscheduler"):
+        os.sched_setscheduler(pid, os.SCHED_OTHER, os.sched_param(0))
 
 
 def _from_config(config: Any) -> SimBackend:
     # The camera thread runs just below the control thread: a robot's camera outranks other programs.
     return SimBackend(camera=config.camera, camera_hz=config.camera_fps, hand_time_constant_s=config.hand_time_constant_s,
-                      camera_priority=max(0, config.control_thread_priority - 1))
+                      camera_priority=max(0, config.control_thread_priority - 1), camera_process=config.camera_process)
 
 
 register_backend("sim", _from_config)

@@ -229,22 +229,37 @@ def robot_inputs_from_state(state: RobotState, privileged: bool) -> RobotInputs:
     return inputs
 
 
+SMALL_FK_BATCH = 16  # up to this many distinct frames, MuJoCo's per-frame FK beats one batched numpy FK call
+
+
 def complete_bodies(frames: list[ReferenceFrame]) -> list[ReferenceFrame]:
-    """The frames with link poses: those a source sent without are completed by one batched FK (new objects)."""
-    missing = [i for i, f in enumerate(frames) if f.body_pos is None or f.body_quat is None]
-    if not missing:
-        return list(frames)
+    """The frames with link poses: those a source sent without are completed by FK (new objects).
+
+    A frame repeated in the list (a held command fills a whole window) is solved once. A 50 Hz loop
+    usually meets one new frame per tick: MuJoCo's kinematics does it in ~15 us, where the batched
+    numpy FK costs ~1.1 ms per call; long lists go to the batched FK.
+    """
     from dataclasses import replace
 
-    from omniclone.embodiment.kinematics import g1_kinematics
+    distinct: dict[int, ReferenceFrame] = {}
+    for f in frames:
+        if f.body_pos is None or f.body_quat is None:
+            distinct.setdefault(id(f), f)
+    if not distinct:
+        return list(frames)
+    todo = list(distinct.values())
+    if len(todo) <= SMALL_FK_BATCH:
+        from omniclone.embodiment.frame_kinematics import thread_frame_kinematics
 
-    pos, quat = g1_kinematics().fk(
-        np.stack([frames[i].root_pos for i in missing]), np.stack([frames[i].root_quat for i in missing]), np.stack([frames[i].joint_pos for i in missing])
-    )
-    out = list(frames)
-    for k, i in enumerate(missing):
-        out[i] = replace(frames[i], body_pos=pos[k], body_quat=quat[k])
-    return out
+        kin = thread_frame_kinematics()
+        poses = [kin.body_poses(f.root_pos, f.root_quat, f.joint_pos) for f in todo]
+    else:
+        from omniclone.embodiment.kinematics import g1_kinematics
+
+        pos, quat = g1_kinematics().fk(np.stack([f.root_pos for f in todo]), np.stack([f.root_quat for f in todo]), np.stack([f.joint_pos for f in todo]))
+        poses = list(zip(pos, quat))
+    done = {id(f): replace(f, body_pos=p, body_quat=q) for f, (p, q) in zip(todo, poses)}
+    return [done.get(id(f), f) for f in frames]
 
 
 def reference_window(reference: list[ReferenceFrame], future_offsets: tuple[int, ...]) -> ReferenceWindow:

@@ -86,6 +86,27 @@ def set_timer_slack(ns: int = 1) -> bool:
         return False
 
 
+def current_scheduling() -> tuple[int, int] | None:
+    """The calling thread's scheduling policy and priority (None where the platform has none), to restore later."""
+    if not hasattr(os, "sched_getscheduler"):
+        return None
+    return os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
+
+
+def restore_scheduling(saved: tuple[int, int] | None) -> None:
+    """Put the calling thread back under `saved` (from `current_scheduling`).
+
+    A real-time loop run on a program's main thread must give SCHED_FIFO back when it ends:
+    processes started from that thread later (a training run) would inherit it and hog a core.
+    """
+    if saved is None or current_scheduling() == saved:
+        return
+    try:
+        os.sched_setscheduler(0, saved[0], os.sched_param(saved[1]))
+    except OSError:
+        pass  # going back to normal scheduling is always allowed; anything else was allowed when saved
+
+
 def set_realtime_priority(priority: int = 50) -> str:
     """Put the calling thread under SCHED_FIFO at `priority` if the system permits; returns what happened."""
     if not hasattr(os, "sched_setscheduler"):

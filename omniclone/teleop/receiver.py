@@ -21,7 +21,8 @@ from omniclone.teleop.address import DEFAULT_PORT, LOOPBACK_HOST, family_of, for
 from omniclone.teleop.buffer import FrameBuffer, FrameStamps
 from omniclone.teleop.clock import ClockMap, monotonic_ns, realtime_to_monotonic_ns
 from omniclone.teleop.rate import set_realtime_priority
-from omniclone.teleop.reference import FrameKinematics, estimate_velocities
+from omniclone.embodiment.frame_kinematics import FrameKinematics
+from omniclone.teleop.reference import estimate_velocities
 from omniclone.teleop.wire import REASONS, WireError, decode
 
 # Linux socket options for kernel receive timestamps (CLOCK_REALTIME, struct timespec); Python does not name them.

@@ -2,44 +2,16 @@
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
 from omniclone import rotations as rot
 from omniclone.embodiment import head as H
-from omniclone.embodiment.bodies import BODY_NAMES
-from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, DEFAULT_ROOT_HEIGHT, JOINT_NAMES, ROOT_JOINT_NAME
-from omniclone.embodiment.scene import SceneOptions, build_g1_model
+from omniclone.embodiment.frame_kinematics import FrameKinematics
+from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, DEFAULT_ROOT_HEIGHT, JOINT_NAMES
 from omniclone.embodiment.state import RobotState
 from omniclone.motion.frame import ReferenceFrame
 
 MAX_VELOCITY_GAP_S: float = 0.2  # beyond this between two frames, velocities are not estimated (zeros)
-
-
-class FrameKinematics:
-    """Body poses of one configuration with MuJoCo's kinematics (~15 us; the batched numpy FK is built for thousands)."""
-
-    def __init__(self) -> None:
-        self.model = build_g1_model(SceneOptions(with_head=False, with_floor_texture=False))
-        self.data = mujoco.MjData(self.model)
-        root = self.model.joint(ROOT_JOINT_NAME)
-        self._root = int(root.qposadr[0])
-        self._joints = np.array([self.model.joint(n).qposadr[0] for n in JOINT_NAMES])
-        self._bodies = np.array([self.model.body(n).id for n in BODY_NAMES])
-
-    def body_poses(self, root_pos: np.ndarray, root_quat: np.ndarray, joint_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(30, 3) positions and (30, 4) wxyz orientations of BODY_NAMES, world frame."""
-        q = self.data.qpos
-        q[self._root : self._root + 3] = root_pos
-        q[self._root + 3 : self._root + 7] = root_quat
-        q[self._joints] = joint_pos
-        mujoco.mj_kinematics(self.model, self.data)
-        return self.data.xpos[self._bodies].copy(), self.data.xquat[self._bodies].copy()
-
-    def fill_bodies(self, frame: ReferenceFrame) -> ReferenceFrame:
-        """The frame with body poses computed from its root pose and joints (in place)."""
-        frame.body_pos, frame.body_quat = self.body_poses(frame.root_pos, frame.root_quat, frame.joint_pos)
-        return frame
 
 
 def estimate_velocities(frame: ReferenceFrame, previous: ReferenceFrame | None) -> ReferenceFrame:

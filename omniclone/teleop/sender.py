@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.teleop.address import family_of, format_endpoint
 from omniclone.teleop.clock import clock_domain_id, monotonic_ns
-from omniclone.teleop.rate import FixedRateClock, set_realtime_priority, set_timer_slack
+from omniclone.teleop.rate import FixedRateClock, current_scheduling, restore_scheduling, set_realtime_priority, set_timer_slack
 from omniclone.teleop.sources import ReferenceSource
 from omniclone.teleop.wire import PacketMeta, encode
 
@@ -88,8 +88,10 @@ def stream(
 ) -> SendReport:
     """Send the source's frames in real time at `rate_hz` until it ends, `duration_s` passes or `stop` is set.
 
-    With `realtime`, the calling thread runs under SCHED_FIFO where permitted.
+    With `realtime`, the calling thread runs under SCHED_FIFO where permitted, and gets its previous
+    scheduling back when sending ends.
     """
+    saved_scheduling = current_scheduling()
     priority = set_realtime_priority() if realtime else "normal priority"
     set_timer_slack(1)
     clock = FixedRateClock(rate_hz, start_ns=first_deadline_ns)
@@ -111,5 +113,6 @@ def stream(
                 progress(frames)
     finally:
         source.close()
+        restore_scheduling(saved_scheduling)
     seconds = (monotonic_ns() - clock.start_ns) / 1e9
     return SendReport(frames, seconds, clock.overruns, sender.errors, sender.last_error, priority)

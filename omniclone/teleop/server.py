@@ -25,10 +25,10 @@ from omniclone.teleop.address import format_endpoint
 from omniclone.teleop.buffer import DEFAULT_DEPTH, BufferTick, FrameBuffer
 from omniclone.teleop.clock import monotonic_ns
 from omniclone.teleop.latency import LatencyStats
-from omniclone.teleop.rate import DEFAULT_SPIN_S, FixedRateClock, set_realtime_priority, set_timer_slack
+from omniclone.teleop.rate import DEFAULT_SPIN_S, FixedRateClock, current_scheduling, restore_scheduling, set_realtime_priority, set_timer_slack
 from omniclone.teleop.receiver import Receiver, ReceiverConfig
 from omniclone.teleop.phase import PhaseLock, PhaseLockConfig
-from omniclone.teleop.reference import FrameKinematics
+from omniclone.embodiment.frame_kinematics import FrameKinematics
 from omniclone.teleop.robot import TeleopRobot
 from omniclone.teleop.supervisor import TRACKING, ReferenceSupervisor, SupervisorConfig
 
@@ -112,6 +112,7 @@ class TeleopServer:
         if self.receiver._sock is None:
             self.open()
         self.receiver.start()
+        saved_scheduling = current_scheduling()
         if cfg.realtime:
             self.priority = set_realtime_priority(cfg.realtime_priority)
         set_timer_slack(1)
@@ -184,6 +185,7 @@ class TeleopServer:
                     self._summary(summary_every)
         finally:
             sys.setswitchinterval(old_interval)
+            restore_scheduling(saved_scheduling)
             gc.unfreeze()
             self.receiver.stop()
             report = self.report()

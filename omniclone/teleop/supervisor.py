@@ -15,7 +15,8 @@ from dataclasses import dataclass
 from omniclone.embodiment.state import RobotState
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.teleop.buffer import BufferTick
-from omniclone.teleop.reference import FrameKinematics, blend, smoothstep, standing_frame
+from omniclone.embodiment.frame_kinematics import FrameKinematics
+from omniclone.teleop.reference import blend, smoothstep, standing_frame
 
 WAITING = "waiting"
 TRACKING = "tracking"

@@ -29,7 +29,7 @@ from omniclone.embodiment.bodies import BODY_NAMES, FEET, FOOT_GEOM_PATTERN, bod
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, DEFAULT_ROOT_HEIGHT, JOINT_NAMES, ROOT_JOINT_NAME
 from omniclone.embodiment.timing import POLICY_DT
 from omniclone.motion.frame import ReferenceFrame
-from omniclone.teleop.reference import FrameKinematics
+from omniclone.embodiment.frame_kinematics import FrameKinematics
 from omniclone.vla.action_space import BASE_HEIGHT, BASE_VELOCITY, HANDS, HEAD, JOINTS, PLAN_DIM, WAIST_QUAT
 
 

@@ -137,3 +137,17 @@ def test_lerobot_record_refuses_a_full_disk_before_connecting(tmp_path):
         from omniclone.collect import durable
 
         durable.install(min_free_mb=1024)
+
+
+def test_a_dataset_at_another_fps_than_the_control_rate_is_refused_before_anything_is_written(tmp_path):
+    from lerobot.datasets import LeRobotDataset
+
+    from omniclone.collect import durable
+
+    durable.install()
+    root = tmp_path / "ds30"
+    with pytest.raises(durable.DatasetRateError, match=r"fps must be 50 \(--dataset.fps=50\), got 30"):
+        LeRobotDataset.create("test/durable", 30, _features(), root=root, robot_type="omniclone_g1")
+    assert not root.exists()
+    other = LeRobotDataset.create("test/other", 30, _features(), root=tmp_path / "other", robot_type="so100")  # not ours: untouched
+    assert other.fps == 30

@@ -118,3 +118,26 @@ def test_recorded_images_are_the_right_blends_at_50hz(tmp_path):
             w, _ = fit_blend(image, int(indices[n]), int(indices[n + 1]))
             blends += 0.05 < w < 0.95
     assert blends > 0.5 * ds.num_frames  # interpolated, not the nearest camera frame
+
+
+def test_rendered_camera_comes_from_the_worker_process_and_a_failed_start_is_reported():
+    from omniclone.collect.sim_backend import SimBackend
+
+    import os
+
+    backend = SimBackend(camera="render", height=96, width=128, camera_priority=9)
+    backend.connect()
+    try:
+        # the worker renders at normal priority, whatever the camera thread's real-time priority
+        assert backend.render_pid is not None and os.sched_getscheduler(backend.render_pid) == os.SCHED_OTHER
+        deadline = time.monotonic() + 20
+        while backend.frames < 1 and time.monotonic() < deadline:  # the capture at t = 0
+            time.sleep(0.05)
+        frame = backend.camera.latest()
+        assert frame is not None and frame.image.shape == (96, 128, 3) and frame.image.std() > 5
+        expected = backend.sim.render(height=96, width=128)  # the robot has not moved since connect
+        np.testing.assert_array_equal(frame.image, expected)
+    finally:
+        backend.disconnect()
+    with pytest.raises(RuntimeError, match=r"head camera failed to start \(render process: height and width must be positive, got 0x128\)"):
+        SimBackend(camera="render", height=0, width=128).connect()

@@ -147,3 +147,29 @@ def test_receiver_fills_what_the_sender_left_out():
     np.testing.assert_allclose(f.joint_vel, (clip.joint_pos[5] - clip.joint_pos[4]) * 50, atol=1e-3)
     np.testing.assert_allclose(f.root_lin_vel, (clip.root_pos[5] - clip.root_pos[4]) * 50, atol=1e-3)
     assert abs(f.root_ang_vel[2] - 0.3) < 1e-3  # swaying_clip turns at 0.3 rad/s
+
+
+def test_a_realtime_sending_loop_gives_the_main_thread_its_scheduling_back():
+    import os
+
+    from omniclone.teleop.rate import current_scheduling
+    from omniclone.teleop.sender import Sender, stream
+    from omniclone.teleop.sources import MotionSource
+
+    if not hasattr(os, "sched_getscheduler"):
+        pytest.skip("no POSIX scheduling on this platform")
+    before = current_scheduling()
+    seen = []
+
+    class Watch(Sender):
+        def send(self, frame, t_capture_ns, t_retargeted_ns=None):
+            seen.append(os.sched_getscheduler(0))
+            return super().send(frame, t_capture_ns, t_retargeted_ns)
+
+    sender = Watch(("127.0.0.1", 9))  # discard port: nothing needs to listen
+    report = stream(MotionSource(swaying_clip(seconds=1.0), 50.0), sender, rate_hz=50.0, duration_s=0.2, realtime=True)
+    sender.close()
+    assert report.frames >= 5
+    if report.priority.startswith("SCHED_FIFO"):  # where permitted, the loop ran real-time ...
+        assert set(seen) == {os.SCHED_FIFO}
+    assert current_scheduling() == before  # ... and the thread is back to what it was
