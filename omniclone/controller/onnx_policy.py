@@ -25,11 +25,7 @@ class OnnxPolicy:
         self.path = Path(path)
         if not self.path.is_file():
             raise FileNotFoundError(f"no ONNX policy at {self.path}")
-        options = ort.SessionOptions()
-        options.intra_op_num_threads = threads
-        options.inter_op_num_threads = 1
-        options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
-        self.session = ort.InferenceSession(str(self.path), options, providers=["CPUExecutionProvider"])
+        self.session = ort.InferenceSession(str(self.path), policy_session_options(threads), providers=["CPUExecutionProvider"])
         raw = self.session.get_modelmeta().custom_metadata_map
         try:
             self.metadata = {k: json.loads(v) for k, v in raw.items()}
@@ -73,3 +69,21 @@ class OnnxPolicy:
         if out.shape[-1] != NUM_JOINTS:
             raise PolicyMetadataError(f"{self.path}: policy returns {out.shape[-1]} actions, expected {NUM_JOINTS}")
         return out[0] if single else out
+
+
+def policy_session_options(threads: int = 1):
+    """onnxruntime session options for a batch-1 policy: `threads` intra-op threads, sequential, weights folded at load.
+
+    OmniClone's exports use DequantizeLinear only to store int8 weights. By default onnxruntime keeps
+    those nodes (to fuse them into quantized kernels, e.g. MatMulNBits, which also quantize the
+    activations) and runs the rest every call; `session.disable_quant_qdq` makes it constant-fold
+    them at load, so an int8 file runs the same float32 graph as its float32 export.
+    """
+    import onnxruntime as ort
+
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = threads
+    options.inter_op_num_threads = 1
+    options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+    options.add_session_config_entry("session.disable_quant_qdq", "1")
+    return options

@@ -38,7 +38,7 @@ def export_checkpoint_onnx(
     stage: str | None = None,
     architecture: str = "transformer",
     future_offsets: tuple[int, ...] = DEFAULT_FUTURE_OFFSETS,
-    fp16_weights: bool = False,
+    weights: str = "float32",
     extra_metadata: dict | None = None,
 ) -> Path:
     """Export the policy of an rsl_rl checkpoint (teacher actor or student) to ONNX with metadata."""
@@ -54,4 +54,4 @@ def export_checkpoint_onnx(
     model.load_state_dict(saved[key])
     extra = {"iteration": int(saved.get("iter", 0)), "checkpoint": Path(checkpoint).name, **(extra_metadata or {})}
     meta = policy_metadata(layout_for(stage, tuple(future_offsets)), architecture, extra)
-    return export_policy_onnx(model, out, meta, fp16_weights=fp16_weights)
+    return export_policy_onnx(model, out, meta, weights=weights)

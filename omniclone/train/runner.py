@@ -159,7 +159,7 @@ class _TrackerRunnerMixin:
         torch.save(saved, path)
         self.export_onnx(Path(path).parent / f"{self.stage}.onnx")
 
-    def export_onnx(self, path: str | Path, fp16_weights: bool = False) -> Path:
+    def export_onnx(self, path: str | Path, weights: str = "float32") -> Path:
         """Export the current policy (teacher actor or student) as ONNX with OmniClone's metadata."""
         policy = self.alg.get_policy()
         command = self.env.unwrapped.command_manager.get_term("motion")
@@ -169,7 +169,7 @@ class _TrackerRunnerMixin:
         was_training = policy.training
         policy.eval()
         try:
-            return export_policy_onnx(policy, path, policy_metadata(layout, arch, extra), fp16_weights=fp16_weights)
+            return export_policy_onnx(policy, path, policy_metadata(layout, arch, extra), weights=weights)
         finally:
             policy.train(was_training)
 

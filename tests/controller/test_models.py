@@ -6,10 +6,10 @@ import pytest
 torch = pytest.importorskip("torch")
 from tensordict import TensorDict  # noqa: E402
 
-from omniclone.controller.export import export_policy_onnx, policy_metadata, read_metadata  # noqa: E402
+from omniclone.controller.export import convert_weight_storage, export_policy_onnx, policy_metadata, quantize_per_channel, read_metadata  # noqa: E402
 from omniclone.controller.models import STUDENT_SPEC, TEACHER_SPEC, TokenTransformer, TransformerModel, count_parameters  # noqa: E402
 from omniclone.controller.observations import layout_for  # noqa: E402
-from omniclone.controller.onnx_policy import OnnxPolicy, PolicyMetadataError  # noqa: E402
+from omniclone.controller.onnx_policy import OnnxPolicy, PolicyMetadataError, policy_session_options  # noqa: E402
 from omniclone.controller.tracker import TrackerController  # noqa: E402
 from omniclone.embodiment import ACTION_SCALE, DEFAULT_JOINT_POS, JOINT_NAMES  # noqa: E402
 from omniclone.sim import G1Sim, G1SimConfig  # noqa: E402
@@ -72,12 +72,124 @@ def test_onnx_export_matches_torch(tmp_path, kind, arch):
 def test_fp16_weights_halve_the_file_and_stay_close(tmp_path):
     model, layout = _model("student")
     full = export_policy_onnx(model, tmp_path / "f.onnx", policy_metadata(layout, "transformer"))
-    half = export_policy_onnx(model, tmp_path / "h.onnx", policy_metadata(layout, "transformer"), fp16_weights=True)
+    half = export_policy_onnx(model, tmp_path / "h.onnx", policy_metadata(layout, "transformer"), weights="float16")
     assert half.stat().st_size < 0.55 * full.stat().st_size
     x = np.random.default_rng(0).normal(size=(4, layout.size)).astype(np.float32)
     a, b = OnnxPolicy(full)(x), OnnxPolicy(half)(x)
     assert np.abs(a - b).max() < 2e-2 * max(1.0, np.abs(a).max())
-    assert read_metadata(half)["weights"] == "float16"
+    assert read_metadata(half)["weights"] == "float16" and read_metadata(full)["weights"] == "float32"
+
+
+def _graph(path):
+    import onnx
+
+    return onnx.load(str(path))
+
+
+def _weight_uses(proto) -> dict[str, tuple[str, int]]:
+    """Tensor name -> (op, transB) of the MatMul/Gemm that takes it as its weight input."""
+    from onnx import helper
+
+    uses = {}
+    for node in proto.graph.node:
+        if node.op_type in ("MatMul", "Gemm"):
+            trans_b = next((helper.get_attribute_value(a) for a in node.attribute if a.name == "transB"), 0)
+            uses[node.input[1]] = (node.op_type, trans_b)
+    return uses
+
+
+@pytest.mark.parametrize("kind,arch", [("student", "transformer"), ("student", "mlp")])
+def test_int8_weights_quarter_the_file_and_stay_close_to_float32(tmp_path, kind, arch):
+    from onnx import numpy_helper
+
+    model, layout = _model(kind, arch)
+    full = export_policy_onnx(model, tmp_path / "f.onnx", policy_metadata(layout, arch))
+    small = export_policy_onnx(model, tmp_path / "q.onnx", policy_metadata(layout, arch), weights="int8")
+    assert small.stat().st_size < 0.3 * full.stat().st_size
+    assert read_metadata(small)["weights"] == "int8"
+    # every large MatMul/Gemm weight is int8 behind a DequantizeLinear along its output-channel axis
+    proto = _graph(small)
+    inits = {i.name: numpy_helper.to_array(i) for i in proto.graph.initializer}
+    uses = _weight_uses(proto)
+    stored_by = {n.output[0]: n for n in proto.graph.node if n.op_type in ("DequantizeLinear", "Cast") and n.input[0] in inits}
+    dq = {name: node for name, node in stored_by.items() if node.op_type == "DequantizeLinear"}
+    weights = [name for name in uses if name in stored_by or name in inits]  # attention's MatMuls take activations
+    assert all(name in stored_by for name in weights)  # none left in float32
+    big = [name for name in weights if inits[stored_by[name].input[0]].size >= 4096]
+    assert sorted(big) == sorted(dq) and len(dq) == (3 if arch == "mlp" else 8)  # the 29 x 128 output layer stays float16
+    for name in big:
+        node = dq[name]
+        q, scale = inits[node.input[0]], inits[node.input[1]]
+        op, trans_b = uses[name]
+        axis = next(a.i for a in node.attribute if a.name == "axis")
+        assert axis == (0 if op == "Gemm" and trans_b else 1)  # the output features of x @ W or x @ W^T
+        assert q.dtype == np.int8 and scale.dtype == np.float32 and scale.shape == (q.shape[axis],) and len(node.input) == 2
+        assert np.abs(q).max(axis=1 - axis).min() == 127  # symmetric: each channel's largest weight lands on +-127
+    # Rounding moves each weight by at most 1/254 of its channel's largest; random-init policies come out
+    # 0.5-0.8 % of max |action| away from float32 (fp16: ~0.05 %). 2 % leaves room across seeds, not for a broken scale.
+    x = np.random.default_rng(0).normal(size=(256, layout.size)).astype(np.float32) * 2.0
+    a, b = OnnxPolicy(full)(x), OnnxPolicy(small)(x)
+    err = np.abs(a - b)
+    assert err.max() < 2e-2 * np.abs(a).max() and err.mean() < 5e-3 * np.abs(a).max()
+    assert err.max() > 1e-4  # really quantised, not float32 under another name
+
+
+def test_onnx_policy_folds_int8_weights_into_the_same_float32_graph(tmp_path):
+    import onnxruntime as ort
+
+    model, layout = _model("student")
+    small = export_policy_onnx(model, tmp_path / "q.onnx", policy_metadata(layout, "transformer"), weights="int8")
+    dequantized = convert_weight_storage(small, tmp_path / "dq.onnx", weights="float32")  # the int8 values, stored as float32
+    x = np.random.default_rng(1).normal(size=(64, layout.size)).astype(np.float32)
+    np.testing.assert_allclose(OnnxPolicy(small)(x), OnnxPolicy(dequantized)(x), atol=1e-5)  # no int8 arithmetic at run time
+    ops = {}
+    for name, path in (("int8", small), ("float32", dequantized)):
+        options = policy_session_options(1)
+        options.optimized_model_filepath = str(tmp_path / f"opt_{name}.onnx")
+        ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+        ops[name] = sorted(n.op_type for n in _graph(options.optimized_model_filepath).graph.node)
+    assert "DequantizeLinear" not in ops["int8"] and "MatMulNBits" not in ops["int8"]
+    assert ops["int8"] == ops["float32"]  # folded at load: the same kernels run
+
+
+def test_quantize_per_channel_scales_each_output_channel_on_its_own():
+    rng = np.random.default_rng(0)
+    w = rng.normal(size=(64, 6)) * np.logspace(-3, 3, 6)  # columns (output channels of x @ w) 6 decades apart
+    q, scale = quantize_per_channel(w, axis=1)
+    assert q.dtype == np.int8 and scale.shape == (6,)
+    err = np.abs(q * scale - w)
+    assert np.all(err <= scale / 2 * (1 + 1e-6))
+    assert np.all(err.max(axis=0) / np.abs(w).max(axis=0) <= 1 / 254 + 1e-6)  # the 1e-3 channel as exact as the 1e3 one
+    rows, row_scale = quantize_per_channel(w.T, axis=0)
+    np.testing.assert_array_equal(rows, q.T)
+    np.testing.assert_allclose(row_scale, scale)
+    zero, zero_scale = quantize_per_channel(np.zeros((3, 4)), axis=0)
+    assert np.all(zero == 0) and np.all(zero_scale == 1.0)
+
+
+def test_convert_weight_storage_reads_float16_and_int8_files(tmp_path):
+    model, layout = _model("student")
+    meta = policy_metadata(layout, "transformer", {"training": {"recipe": "r.yaml"}})
+    half = export_policy_onnx(model, tmp_path / "h.onnx", meta, weights="float16")
+    direct = export_policy_onnx(model, tmp_path / "q.onnx", meta, weights="int8")
+    x = np.random.default_rng(2).normal(size=(64, layout.size)).astype(np.float32)
+    back = convert_weight_storage(half, tmp_path / "f.onnx", weights="float32")  # float16 values read back exactly
+    np.testing.assert_array_equal(OnnxPolicy(back)(x), OnnxPolicy(half)(x))
+    assert back.stat().st_size > 1.9 * half.stat().st_size
+    converted = convert_weight_storage(half, tmp_path / "c.onnx", weights="int8")
+    assert abs(converted.stat().st_size - direct.stat().st_size) < 1000
+    a = OnnxPolicy(direct)(x)
+    assert np.abs(OnnxPolicy(converted)(x) - a).max() < 5e-3 * np.abs(a).max()  # only float16 rounding before quantising
+    again = convert_weight_storage(converted, tmp_path / "c2.onnx", weights="int8")
+    np.testing.assert_allclose(OnnxPolicy(again)(x), OnnxPolicy(converted)(x), atol=1e-6)  # re-quantising int8 is idempotent
+    got, want = read_metadata(converted), read_metadata(half)
+    assert got["weights"] == "int8" and {k: v for k, v in got.items() if k != "weights"} == {k: v for k, v in want.items() if k != "weights"}
+    in_place = convert_weight_storage(back, weights="float16")
+    assert in_place == back and read_metadata(back)["weights"] == "float16"
+    with pytest.raises(ValueError, match="int4"):
+        convert_weight_storage(half, tmp_path / "x.onnx", weights="int4")
+    with pytest.raises(ValueError, match="float32"):
+        export_policy_onnx(model, tmp_path / "y.onnx", meta, weights="fp16")
 
 
 def test_policy_files_for_another_robot_are_refused(tmp_path):
