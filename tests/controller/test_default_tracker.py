@@ -11,10 +11,22 @@ from tests.helpers import swaying_clip
 
 def test_the_default_tracker_is_a_small_student_inside_the_package():
     path = default_tracker_path()
-    assert path.is_file() and path.stat().st_size < 8_000_000
+    assert path.is_file() and path.stat().st_size < 5_000_000  # the project's file-size check
     meta = read_metadata(path)
-    assert meta["kind"] == "student" and meta["architecture"] == "transformer" and meta["weights"] == "float16"
+    assert meta["kind"] == "student" and meta["architecture"] == "transformer" and meta["weights"] == "int8"
     assert "training" in meta and meta["training"]["recipe"]
+
+
+def test_the_default_trackers_weight_matrices_are_stored_as_int8():
+    import onnx
+    from onnx import numpy_helper
+
+    proto = onnx.load(str(default_tracker_path()))
+    inits = {i.name: numpy_helper.to_array(i) for i in proto.graph.initializer}
+    dq = [n for n in proto.graph.node if n.op_type == "DequantizeLinear"]
+    assert len(dq) == 8 and all(inits[n.input[0]].dtype == np.int8 and inits[n.input[1]].ndim == 1 for n in dq)
+    int8_bytes = sum(inits[n.input[0]].nbytes for n in dq)
+    assert int8_bytes > 0.95 * sum(a.nbytes for a in inits.values())  # the rest (biases, norms, statistics) is small
 
 
 def test_default_tracker_runs_at_50_hz_in_g1sim():
