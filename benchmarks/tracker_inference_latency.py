@@ -1,7 +1,10 @@
 """Tracker policy latency, batch 1, onnxruntime on one CPU core: student (transformer), its MLP variant, the teacher.
 
-Goal (tracker issue): student p99 <= 1 ms. Also the whole `TrackerController.act` (observation
-building with numpy + policy) for the student, which is what a 50 Hz loop pays.
+Goal (tracker issue): student p99 <= 1 ms. The student is also exported with its weights stored as
+float16 and int8 (the storages `export_policy_onnx` offers; folded to float32 at load, so the cost
+should not move), and the shipped default tracker is timed as it is. Also the whole
+`TrackerController.act` (observation building with numpy + policy) for the student, which is what
+a 50 Hz loop pays.
 """
 
 import os
@@ -19,7 +22,8 @@ from omniclone.controller.export import export_policy_onnx, policy_metadata  # n
 from omniclone.controller.models import count_parameters  # noqa: E402
 from omniclone.controller.observations import layout_for  # noqa: E402
 from omniclone.controller.onnx_policy import OnnxPolicy  # noqa: E402
-from omniclone.controller.tracker import TrackerController  # noqa: E402
+from omniclone.controller.export import read_metadata  # noqa: E402
+from omniclone.controller.tracker import TrackerController, default_tracker_path  # noqa: E402
 from omniclone.sim import G1Sim, G1SimConfig  # noqa: E402
 from omniclone.train.evaluate import build_policy_model  # noqa: E402
 
@@ -42,37 +46,51 @@ def main() -> None:
     rows = []
     tmp = Path(tempfile.mkdtemp())
     rng = np.random.default_rng(0)
-    paths = {}
-    for name, kind, arch in (("student (transformer)", "student", "transformer"), ("student MLP variant", "student", "mlp"), ("teacher (transformer)", "teacher", "transformer")):
+    shipped = default_tracker_path()
+    cases = [
+        ("student (transformer)", "student", "transformer", "float32"),
+        ("student (transformer), weights float16", "student", "transformer", "float16"),
+        ("student (transformer), weights int8", "student", "transformer", "int8"),
+        ("student MLP variant", "student", "mlp", "float32"),
+        ("teacher (transformer)", "teacher", "transformer", "float32"),
+    ]
+    for name, kind, arch, weights in cases:
         model = build_policy_model(kind, arch)
         layout = layout_for(kind)
-        path = export_policy_onnx(model, tmp / f"{kind}_{arch}.onnx", policy_metadata(layout, arch))
-        paths[(kind, arch)] = path
-        policy = OnnxPolicy(path, threads=1)
-        x = rng.normal(size=layout.size).astype(np.float32)
-        p50, p99 = percentiles(lambda: policy(x))
-        rows.append((name, count_parameters(model), path.stat().st_size / 1e6, p50, p99))
-        print(f"{name:24s} {count_parameters(model) / 1e6:5.2f} M params  p50 {p50:.3f} ms  p99 {p99:.3f} ms")
-    controller = TrackerController(paths[("student", "transformer")])
+        path = export_policy_onnx(model, tmp / f"{kind}_{arch}_{weights}.onnx", policy_metadata(layout, arch), weights=weights)
+        rows.append((name, count_parameters(model), path, *timed(path, rng)))
+    rows.append((f"shipped default tracker (`student.onnx`, weights {read_metadata(shipped)['weights']})", rows[0][1], shipped, *timed(shipped, rng)))
+    controller = TrackerController(shipped)
     clip = _standing_clip()
     state = G1Sim(G1SimConfig(with_head=False)).reset(clip.frame(0))
     window = [clip.frame(k, with_bodies=False) for k in range(controller.horizon + 1)]  # as a stream delivers frames: FK inside
     controller.reset(state, window)
     c50, c99 = percentiles(lambda: controller.act(state, window), runs=1000)
-    print(f"TrackerController.act (student, FK of 9 frames + observation + policy): p50 {c50:.3f} ms  p99 {c99:.3f} ms")
+    print(f"TrackerController.act (shipped student, FK of 9 frames + observation + policy): p50 {c50:.3f} ms  p99 {c99:.3f} ms")
     lines = [
-        "| policy (batch 1, 1 thread) | parameters | ONNX fp32 | p50 | p99 | goal p99 |",
+        "| policy (batch 1, 1 thread) | parameters | ONNX file | p50 | p99 | goal p99 |",
         "|---|---|---|---|---|---|",
     ]
-    for name, n, mb, p50, p99 in rows:
-        goal = f"<= {GOAL_P99_MS:g} ms: {verdict(p99, GOAL_P99_MS, higher_is_better=False)}" if name.startswith("student") else "-"
-        lines.append(f"| {name} | {n / 1e6:.2f} M | {mb:.1f} MB | {p50:.3f} ms | {p99:.3f} ms | {goal} |")
-    lines.append(f"| `TrackerController.act`, student (reference FK + observation + policy) | | | {c50:.3f} ms | {c99:.3f} ms | - |")
+    for name, n, path, p50, p99 in rows:
+        goal = f"<= {GOAL_P99_MS:g} ms: {verdict(p99, GOAL_P99_MS, higher_is_better=False)}" if "student" in name else "-"
+        lines.append(f"| {name} | {n / 1e6:.2f} M | {path.stat().st_size / 1e6:.1f} MB | {p50:.3f} ms | {p99:.3f} ms | {goal} |")
+    lines.append(f"| `TrackerController.act`, shipped student (reference FK + observation + policy) | | | {c50:.3f} ms | {c99:.3f} ms | - |")
     body = "\n".join(lines) + (
         "\n\nonnxruntime CPU provider, `intra_op_num_threads=1`, sequential execution, OMP_NUM_THREADS=1; "
-        f"{RUNS} calls after 200 warm-up calls. The MLP variant (512-256-128, ELU) reads the same student observation."
+        f"{RUNS} calls after 200 warm-up calls. The MLP variant (512-256-128, ELU) reads the same student observation. "
+        "The float16 and int8 rows store the same (untrained) student's weights that way; `OnnxPolicy` folds them to float32 "
+        "when it loads the file, so the same float32 graph runs. p99 moves with the load of this shared machine."
     )
     write_section("tracker_inference_latency", "Tracker policy latency (batch 1, one core)", body)
+
+
+def timed(path: Path, rng: np.random.Generator) -> tuple[float, float]:
+    """p50/p99 (ms) of one batch-1 call of the policy in `path` on a random observation."""
+    policy = OnnxPolicy(path, threads=1)
+    x = rng.normal(size=policy.layout.size).astype(np.float32)
+    p50, p99 = percentiles(lambda: policy(x))
+    print(f"{path.name:40s} p50 {p50:.3f} ms  p99 {p99:.3f} ms")
+    return p50, p99
 
 
 def _standing_clip():
