@@ -22,6 +22,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from _report import verdict, write_section  # noqa: E402
+from default_tracker_quality import episode_summary  # noqa: E402
 from omniclone.bench.episode import track_clip  # noqa: E402
 from omniclone.controller.export import convert_weight_storage, read_metadata  # noqa: E402
 from omniclone.controller.onnx_policy import OnnxPolicy  # noqa: E402
@@ -96,10 +97,7 @@ def main() -> None:
     print(f"int8 - float16 raw action: max {diff.max():.2e}  mean {diff.mean():.2e}  p99 {np.percentile(diff, 99):.2e}; PD target max {rad.max():.2e} rad")
     rows = []
     for name, results in closed.items():
-        kept = np.mean([r.frames_tracked / 50.0 for r in results])
-        full = sum(r.success for r in results)
-        rel = np.mean([r.mpjpe_root_mm for r in results])
-        glob = np.mean([r.mpjpe_global_mm for r in results])
+        kept, full, glob, rel = episode_summary(results)
         rows.append(f"| {name} | {kept:.3f} s of {SECONDS:g} | {full}/{len(results)} | {glob:.1f} mm | {rel:.1f} mm |")
         print(rows[-1])
     mb = shipped.stat().st_size / 1e6
