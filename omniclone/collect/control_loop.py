@@ -182,6 +182,7 @@ class ControlLoop:
         self.stats = LoopStats()
         self._history = history
         self._stop = threading.Event()
+        self._ticking = threading.Event()  # set once the warm-up is done and the timed ticks begin
         self._thread: threading.Thread | None = None
         self.fault: BaseException | None = None
         self.started_wall: float | None = None
@@ -192,10 +193,13 @@ class ControlLoop:
         self.last_tick_time: float | None = None  # robot clock of the latest tick
         self.last_command: Command | None = None  # the command the latest tick tracked
 
-    def start(self) -> None:
+    def start(self, warm_up_timeout_s: float = 30.0) -> None:
+        """Start the loop thread; returns once the controller is warmed up and the first tick is due."""
         self._stop.clear()
+        self._ticking.clear()
         self._thread = threading.Thread(target=self._run, name="omniclone-control", daemon=True)
         self._thread.start()
+        self._ticking.wait(warm_up_timeout_s)
 
     def _warm_up(self) -> None:
         """One untimed controller call on the current pose: a policy's first run (ONNX session, per-thread FK model)
@@ -229,6 +233,7 @@ class ControlLoop:
             self._warm_up()  # in this thread: what the controller builds per thread (its FK's MjData) is built here
         except Exception as exc:  # noqa: BLE001 - the first real tick reports the same failure
             logger.warning("omniclone_g1: controller warm-up failed: %r", exc)
+        self._ticking.set()
         period = self.period
         due = time.perf_counter()
         self.started_wall = due
