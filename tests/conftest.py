@@ -60,19 +60,15 @@ def recorded(tmp_path_factory) -> dict:
     return {"root": root, "home": base, "stats": json.loads(stats.read_text()), "log": result.stderr}
 
 
-def _scheduling() -> tuple[int, int] | None:
-    if not hasattr(os, "sched_getscheduler"):
-        return None
-    return os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
-
-
 @pytest.fixture(autouse=True)
 def _main_thread_keeps_its_scheduling():
     """A test must not leave the main thread real-time: every process started from it later would
     inherit SCHED_FIFO (a training run then hogs a core at real-time priority)."""
-    before = _scheduling()
+    from omniclone.teleop.rate import current_scheduling, restore_scheduling
+
+    before = current_scheduling()
     yield
-    after = _scheduling()
+    after = current_scheduling()
     if after != before:
-        os.sched_setscheduler(0, before[0], os.sched_param(before[1]))
+        restore_scheduling(before)
         pytest.fail(f"the test left the main thread under scheduling {after} (policy, priority); it was {before}")

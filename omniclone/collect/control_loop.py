@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import collections
 import logging
-import os
 import threading
 import time
 from collections.abc import Callable
@@ -39,6 +38,7 @@ from omniclone.controller.base import Controller
 from omniclone.embodiment.state import RobotState
 from omniclone.embodiment.timing import POLICY_DT
 from omniclone.motion.frame import ReferenceFrame
+from omniclone.teleop.rate import set_realtime_priority
 
 logger = logging.getLogger(__name__)
 
@@ -47,13 +47,12 @@ MAX_CONSECUTIVE_ERRORS: int = 5
 
 
 def raise_thread_priority(priority: int, name: str) -> bool:
-    """SCHED_FIFO `priority` for the calling thread when the OS allows it (root or CAP_SYS_NICE)."""
-    if priority <= 0 or not hasattr(os, "sched_setscheduler"):
+    """SCHED_FIFO `priority` for the calling thread when the OS allows it (root or CAP_SYS_NICE); True if it took."""
+    if priority <= 0:
         return False
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))  # 0: the calling thread
-    except (PermissionError, OSError) as exc:
-        logger.info("omniclone_g1: %s thread keeps normal priority (%s)", name, exc)
+    outcome = set_realtime_priority(priority)
+    if not outcome.startswith("SCHED_FIFO"):
+        logger.info("omniclone_g1: %s thread keeps normal priority (%s)", name, outcome)
         return False
     return True
 

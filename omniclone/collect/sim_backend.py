@@ -189,11 +189,12 @@ class SimBackend:
         try:
             height, width, _ = self.camera_shape
             model = self.sim.model
-            data = mujoco.MjData(model)
+            data = None
             if self.camera_mode == "render" and self.camera_process:
                 renderer = RenderProcess(model, H.HEAD_CAMERA_NAME, height, width, configure=_normal_scheduling)
                 self.render_pid = renderer.pid
             elif self.camera_mode == "render":
+                data = mujoco.MjData(model)  # this thread's own: the control thread steps the sim's
                 renderer = mujoco.Renderer(model, height, width)
             ready.set()
             while True:
