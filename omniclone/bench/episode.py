@@ -50,12 +50,13 @@ def track_clip(controller, clip: MotionClip, *, seconds: float | None = None, st
     """One quick OmniBench-scored episode of `controller` on `clip` (at 50 Hz) from `start_frame`, for
     `seconds` (default: to the end), in G1Sim with mjlab's G1 body — the check a training run ends with."""
     from omniclone.bench.policies import bench_sim
+    from omniclone.embodiment.actuation import actuation_of
 
     ref = clip.resample(POLICY_HZ)
     stop = ref.num_frames if seconds is None else min(ref.num_frames, start_frame + int(round(seconds * POLICY_HZ)) + 1)
     if not 0 <= start_frame < stop - 1:
         raise ValueError(f"track_clip: start frame {start_frame} leaves nothing to track in a {ref.num_frames}-frame clip")
-    runtime = PolicyRuntime(bench_sim(), controller)
+    runtime = PolicyRuntime(bench_sim(actuation=actuation_of(controller)), controller)
     try:
         return run_episode(runtime, ref[start_frame:stop], policy=name, clip_id=clip.name or "clip", stratum="-")
     finally:

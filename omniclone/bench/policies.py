@@ -1,14 +1,10 @@
 """Policy specs for `omniclone bench run --policy SPEC`: what to build for each, in each worker process.
 
+The grammar is every command's (`omniclone.controller.spec`), each controller in G1Sim set up for its
+own actuation model, plus what only a benchmark runs:
     oracle              kinematic replay of the reference (MPJPE 0, SR 100: a check of the metric code)
-    hold                PD to the default pose (what doing nothing scores)
-    replay              the reference's joint angles as PD targets (no balance)
-    twist2:PATH.onnx    TWIST2's general motion tracker in its own scene (1 kHz physics, its gains)
     holosoma:PATH.onnx  holosoma's whole-body tracker (its own embedded motion; explicit PD, foot friction 1.0)
-    default             OmniClone's shipped default tracker (omniclone.controller.default_tracker)
-    tracker:PATH        an OmniClone tracker: an exported .onnx (run directly) or an rsl_rl .pt checkpoint
-                        (`omniclone bench run` exports it to ONNX first)
-    PATH.onnx / PATH.pt the same, when the file carries OmniClone metadata
+    tracker:PATH.pt     an rsl_rl checkpoint (`omniclone bench run` exports it to ONNX first); a bare PATH.pt too
 """
 
 from __future__ import annotations
@@ -39,38 +35,18 @@ class PolicySpec:
     options: dict = field(default_factory=dict)
 
     def build(self) -> PolicyRuntime:
-        return _BUILDERS[self.kind](self)
+        return build_runtime(self)
 
 
-def bench_sim(model=None, decimation: int | None = None):
-    from omniclone.embodiment.timing import DECIMATION
+def bench_sim(model=None, decimation: int | None = None, actuation=None):
+    """G1Sim with mjlab's G1 body (no head), what trackers are trained on, in a controller's actuation model."""
     from omniclone.sim import G1Sim, G1SimConfig
 
-    # mjlab's G1 body (no head): what trackers are trained on
-    return G1Sim(G1SimConfig(with_head=False, decimation=decimation or DECIMATION), model=model)
+    return G1Sim(G1SimConfig(with_head=False, decimation=decimation, actuation=actuation), model=model)
 
 
 def _oracle(spec: PolicySpec) -> PolicyRuntime:
     return PolicyRuntime(bench_sim(), None)
-
-
-def _hold(spec: PolicySpec) -> PolicyRuntime:
-    from omniclone.controller.base import HoldController
-
-    return PolicyRuntime(bench_sim(), HoldController())
-
-
-def _replay(spec: PolicySpec) -> PolicyRuntime:
-    from omniclone.controller.base import JointReplayController
-
-    return PolicyRuntime(bench_sim(), JointReplayController())
-
-
-def _twist2(spec: PolicySpec) -> PolicyRuntime:
-    from omniclone.bench.adapters.twist2 import DECIMATION, Twist2Controller, twist2_model
-
-    controller = Twist2Controller(spec.path, lookahead=int(spec.options.get("lookahead", 1)))
-    return PolicyRuntime(bench_sim(twist2_model(), DECIMATION), controller)
 
 
 def _holosoma(spec: PolicySpec) -> PolicyRuntime:
@@ -79,51 +55,39 @@ def _holosoma(spec: PolicySpec) -> PolicyRuntime:
     return PolicyRuntime(bench_sim(holosoma_model()), HolosomaController(spec.path))
 
 
-def _tracker(spec: PolicySpec) -> PolicyRuntime:
-    from omniclone.controller.tracker import TrackerController
+def _controller(spec: PolicySpec) -> PolicyRuntime:
+    """Any controller of the common grammar, in G1Sim set up for its actuation model."""
+    from omniclone.controller.spec import ControllerSpec, build_controller
+    from omniclone.embodiment.actuation import actuation_of
 
-    if Path(spec.path).suffix != ".onnx":
+    if spec.kind == "tracker" and Path(spec.path).suffix != ".onnx":
         raise PolicySpecError(f"{spec.spec}: the runner takes exported trackers (.onnx); `omniclone bench run` exports .pt checkpoints first")
-    return PolicyRuntime(bench_sim(), TrackerController(spec.path))
+    try:
+        controller = build_controller(ControllerSpec(spec.spec, spec.kind, spec.path, dict(spec.options)))
+    except ValueError as exc:
+        raise PolicySpecError(str(exc)) from None
+    return PolicyRuntime(bench_sim(actuation=actuation_of(controller)), controller)
 
 
-def _default_tracker(spec: PolicySpec) -> PolicyRuntime:
-    from omniclone.controller.tracker import default_tracker
-
-    return PolicyRuntime(bench_sim(), default_tracker())
-
-
-_BUILDERS: dict[str, Callable[[PolicySpec], PolicyRuntime]] = {
-    "oracle": _oracle,
-    "hold": _hold,
-    "replay": _replay,
-    "twist2": _twist2,
-    "holosoma": _holosoma,
-    "tracker": _tracker,
-    "default": _default_tracker,
-}
-_NEEDS_PATH = {"twist2", "holosoma", "tracker"}
+_BUILDERS: dict[str, Callable[[PolicySpec], PolicyRuntime]] = {"oracle": _oracle, "holosoma": _holosoma}
 
 
 def parse_policy(spec: str) -> PolicySpec:
-    """A PolicySpec from `kind[:path]` or a bare checkpoint path; clear errors for unknown kinds and missing files."""
-    spec = spec.strip()
-    kind, _, rest = spec.partition(":")
-    if kind in _BUILDERS and not (len(kind) == 1 and rest.startswith("\\")):
-        path = rest or None
-    elif Path(spec).suffix in (".onnx", ".pt", ".pth"):
-        kind, path = "tracker", spec
-    else:
-        raise PolicySpecError(f"unknown policy spec {spec!r}; use one of oracle, hold, replay, twist2:PATH.onnx, holosoma:PATH.onnx, tracker:PATH, or a checkpoint path")
-    if kind in _NEEDS_PATH:
-        if not path:
-            raise PolicySpecError(f"policy spec {spec!r}: {kind} needs a file, e.g. {kind}:path/to/policy.onnx")
-        if not Path(path).is_file():
-            raise PolicySpecError(f"policy spec {spec!r}: no such file {path}")
-    elif path:
-        raise PolicySpecError(f"policy spec {spec!r}: {kind} takes no file")
-    name = kind if not path else f"{kind}-{re.sub(r'[^A-Za-z0-9_.-]+', '_', Path(path).stem)}"
-    return PolicySpec(spec=spec, name=name, kind=kind, path=path)
+    """A PolicySpec from the common policy-spec grammar (plus `oracle`, and tracker .pt checkpoints); clear errors."""
+    from omniclone.controller.spec import ControllerSpecError, parse_controller_spec
+
+    text = spec.strip()
+    if Path(text.partition("?")[0]).suffix in (".pt", ".pth") and not text.startswith("tracker:"):
+        text = f"tracker:{text}"
+    try:
+        parsed = parse_controller_spec(text, extra_kinds=("oracle",))
+    except ControllerSpecError as exc:
+        raise PolicySpecError(str(exc)) from None
+    return PolicySpec(spec=parsed.text, name=parsed.name, kind=parsed.kind, path=parsed.path, options=dict(parsed.options))
+
+
+def build_runtime(spec: PolicySpec) -> PolicyRuntime:
+    return _BUILDERS.get(spec.kind, _controller)(spec)
 
 
 def unique_names(specs: list[PolicySpec]) -> list[PolicySpec]:

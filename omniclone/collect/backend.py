@@ -35,6 +35,7 @@ import numpy as np
 
 from omniclone.collect.interpolation import FrameTimeline
 from omniclone.collect.safety import Targets
+from omniclone.embodiment.actuation import MJLAB_ACTUATION, ActuationModel
 from omniclone.embodiment.state import RobotState
 
 
@@ -60,17 +61,18 @@ class RobotBackend(Protocol):
     def stats(self) -> dict[str, Any]: ...
 
 
-BACKENDS: dict[str, Callable[[Any], RobotBackend]] = {}
+BACKENDS: dict[str, Callable[[Any, ActuationModel], RobotBackend]] = {}
 
 
-def register_backend(name: str, factory: Callable[[Any], RobotBackend]) -> None:
-    """Make `--robot.backend=NAME` build a back-end with `factory(config)`."""
+def register_backend(name: str, factory: Callable[[Any, ActuationModel], RobotBackend]) -> None:
+    """Make `--robot.backend=NAME` build a back-end with `factory(config, actuation)`."""
     BACKENDS[name] = factory
 
 
-def make_backend(config: Any) -> RobotBackend:
+def make_backend(config: Any, actuation: ActuationModel = MJLAB_ACTUATION) -> RobotBackend:
+    """The configured back-end, its PD set up for `actuation` (the controller's model: `actuation_of(controller)`)."""
     if config.backend not in BACKENDS:
         raise BackendError(
             f"omniclone_g1: unknown backend {config.backend!r}; available: {', '.join(sorted(BACKENDS))}"
         )
-    return BACKENDS[config.backend](config)
+    return BACKENDS[config.backend](config, actuation)

@@ -20,8 +20,10 @@ class OmniCloneG1Config(RobotConfig):
     backend: str = "sim"
     # The unitree back-end's settings (--robot.unitree.interface=eth0, --robot.unitree.startup_s=3, ...).
     unitree: UnitreeBackendConfig = field(default_factory=UnitreeBackendConfig)
-    # Low-level controller: "auto" or "tracker" (OmniClone's transformer tracker: the shipped policy, or
-    # `checkpoint`), "joint_replay" (reference joints as PD targets, no balance) or "hold".
+    # Low-level controller, a policy spec (omniclone.controller.spec): "default" (OmniClone's shipped
+    # tracker), "tracker:FILE.onnx", "twist2:FILE.onnx[?drift=G]", "replay" (reference joints as PD
+    # targets, no balance), "hold", "module:package.module:Class"; aliases "auto"/"tracker" (the shipped
+    # tracker or `checkpoint`) and "joint_replay". The robot's PD follows the controller's actuation model.
     controller: str = "auto"
     # Exported tracker (.onnx) to load instead of the shipped one (needs controller=auto|tracker).
     checkpoint: str | None = None
@@ -53,10 +55,9 @@ class OmniCloneG1Config(RobotConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        from omniclone.collect.controllers import CONTROLLER_CHOICES
+        from omniclone.collect.controllers import resolve_controller_spec
 
-        if self.controller not in CONTROLLER_CHOICES:
-            raise ValueError(f"robot.controller must be one of {CONTROLLER_CHOICES}, got {self.controller!r}")
+        resolve_controller_spec(self.controller, self.checkpoint)  # ValueError naming the field when it does not parse
         for name in ("command_timeout_s", "observation_timeout_s", "camera_fps"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"robot.{name} must be positive, got {getattr(self, name)}")

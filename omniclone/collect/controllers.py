@@ -1,33 +1,35 @@
 """Which low-level controller `omniclone_g1` runs: the one place that picks it from the config.
 
-`controller="auto"` (the default) and `"tracker"` run OmniClone's transformer tracker: the policy
-shipped with the package (`omniclone.controller.default_tracker()`), or `checkpoint`, an exported
-tracker ONNX. `joint_replay` (the reference's joints as PD targets, no balance) and `hold` (PD to
-the default pose) are the baselines.
+`--robot.controller` takes the policy-spec grammar of every OmniClone command
+(`omniclone.controller.spec`): `default` (OmniClone's shipped tracker), `hold`, `replay`,
+`tracker:FILE.onnx`, `twist2:FILE.onnx[?drift=G]`, `module:package.module:Class`. The older names
+stay as aliases: `auto` and `tracker` (the shipped tracker, or `--robot.checkpoint`), `joint_replay`.
 """
 
 from __future__ import annotations
 
-from omniclone.controller.base import Controller, HoldController, JointReplayController
+from omniclone.controller.base import Controller
+from omniclone.controller.spec import ControllerSpec, build_controller, parse_controller_spec
 
-CONTROLLER_CHOICES: tuple[str, ...] = ("auto", "tracker", "joint_replay", "hold")
+ALIASES: dict[str, str] = {"auto": "default", "joint_replay": "replay"}
 
 
-def resolve_controller_name(name: str, checkpoint: str | None = None) -> str:
-    if name not in CONTROLLER_CHOICES:
-        raise ValueError(f"omniclone_g1: controller must be one of {CONTROLLER_CHOICES}, got {name!r}")
-    return "tracker" if name == "auto" else name
+def resolve_controller_spec(name: str, checkpoint: str | None = None) -> ControllerSpec:
+    """The spec `--robot.controller` (and `--robot.checkpoint`, an exported tracker) name; ValueError when they do not parse."""
+    text = ALIASES.get(name, name)
+    if checkpoint:
+        if text not in ("default", "tracker"):
+            raise ValueError(f"omniclone_g1: checkpoint={checkpoint!r} needs controller=tracker (or auto), not {name!r}")
+        text = f"tracker:{checkpoint}"
+    elif text == "tracker":
+        text = "default"
+    try:
+        return parse_controller_spec(text)
+    except ValueError as exc:
+        raise ValueError(f"omniclone_g1: robot.controller: {exc}") from None
 
 
 def make_controller(name: str = "auto", checkpoint: str | None = None) -> tuple[str, Controller]:
-    """(resolved name, controller) for `--robot.controller` / `--robot.checkpoint`."""
-    resolved = resolve_controller_name(name, checkpoint)
-    if checkpoint and resolved != "tracker":
-        raise ValueError(f"omniclone_g1: checkpoint={checkpoint!r} needs controller=tracker (or auto), not {name!r}")
-    if resolved == "tracker":
-        from omniclone.controller.tracker import TrackerController, default_tracker
-
-        return resolved, TrackerController(checkpoint) if checkpoint else default_tracker()
-    if resolved == "hold":
-        return resolved, HoldController()
-    return resolved, JointReplayController()
+    """(spec name, controller) for `--robot.controller` / `--robot.checkpoint`."""
+    spec = resolve_controller_spec(name, checkpoint)
+    return spec.name, build_controller(spec)

@@ -25,6 +25,7 @@ from omniclone.collect.commands import CommandBuffer, HoldPolicy
 from omniclone.collect.config_omniclone_g1 import ROBOT_TYPE, OmniCloneG1Config
 from omniclone.collect.control_loop import ControlLoop, SampleQueue, TickSample
 from omniclone.collect.controllers import make_controller
+from omniclone.embodiment.actuation import actuation_of
 from omniclone.collect.layout import ACTION_NAMES, CAMERA_KEY, STATE_NAMES, parse_action, state_vector
 from omniclone.collect.safety import TargetLimits
 from omniclone.embodiment import head as H
@@ -98,7 +99,7 @@ class OmniCloneG1(Robot):
         if cfg.control_thread_priority > 0:
             # Hand the GIL over within 1 ms (Python's default is 5 ms) so the 50 Hz thread is never held up long.
             sys.setswitchinterval(0.001)
-        self.backend = make_backend(cfg)
+        self.backend = make_backend(cfg, actuation_of(controller))
         self.backend.connect()
         self.commands = CommandBuffer(HoldPolicy(cfg.command_timeout_s, cfg.hold_blend_s, cfg.engage_blend_s))
         self.samples = SampleQueue(max_backlog=cfg.max_observation_backlog)

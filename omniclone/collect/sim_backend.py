@@ -37,7 +37,8 @@ from omniclone.collect.synthetic_camera import synthetic_frame
 from omniclone.embodiment import head as H
 from omniclone.embodiment.hands import HAND_DEFAULT
 from omniclone.embodiment.state import RobotState
-from omniclone.embodiment.timing import CAMERA_HZ, DECIMATION, POLICY_DT
+from omniclone.embodiment.actuation import MJLAB_ACTUATION, ActuationModel
+from omniclone.embodiment.timing import CAMERA_HZ, POLICY_DT
 from omniclone.sim.g1sim import G1Sim, G1SimConfig
 from omniclone.sim.render_process import RenderProcess
 
@@ -92,10 +93,11 @@ class SimBackend:
 
     def __init__(self, camera: str = "render", camera_hz: float = CAMERA_HZ, hand_time_constant_s: float = 0.1,
                  height: int = H.HEAD_CAMERA_HEIGHT, width: int = H.HEAD_CAMERA_WIDTH, camera_priority: int = 0,
-                 camera_process: bool = True) -> None:
+                 camera_process: bool = True, actuation: ActuationModel = MJLAB_ACTUATION) -> None:
         if camera not in CAMERA_MODES:
             raise ValueError(f"omniclone_g1 sim: camera must be one of {CAMERA_MODES}, got {camera!r}")
         self.camera_mode = camera
+        self.actuation = actuation  # the controller's PD gains, torque limits, physics step and damping
         self.camera_priority = camera_priority  # SCHED_FIFO priority of the camera thread (0: normal)
         self.camera_process = camera_process  # render in a worker process (True) or in the camera thread
         self.camera_hz = camera_hz
@@ -116,7 +118,7 @@ class SimBackend:
     # -- lifecycle --------------------------------------------------------------------------------
 
     def connect(self) -> None:
-        self.sim = G1Sim(G1SimConfig(decimation=1))
+        self.sim = G1Sim(G1SimConfig(decimation=1, actuation=self.actuation))
         self.sim.reset()
         self._next_capture = 0
         if self.camera is not None:
@@ -158,7 +160,7 @@ class SimBackend:
     def write_targets(self, targets: Targets) -> None:
         # G1Sim is built with decimation 1, so each step is one physics step and a capture can fall
         # between the physics steps of a control period.
-        for _ in range(DECIMATION):
+        for _ in range(self.actuation.decimation):
             self.sim.step(targets.joints, targets.head)
             self._maybe_capture()
         self.hands.step(targets.hands, POLICY_DT)
@@ -233,10 +235,11 @@ def _normal_scheduling(pid: int) -> None:
         os.sched_setscheduler(pid, os.SCHED_OTHER, os.sched_param(0))
 
 
-def _from_config(config: Any) -> SimBackend:
+def _from_config(config: Any, actuation: ActuationModel = MJLAB_ACTUATION) -> SimBackend:
     # The camera thread runs just below the control thread: a robot's camera outranks other programs.
     return SimBackend(camera=config.camera, camera_hz=config.camera_fps, hand_time_constant_s=config.hand_time_constant_s,
-                      camera_priority=max(0, config.control_thread_priority - 1), camera_process=config.camera_process)
+                      camera_priority=max(0, config.control_thread_priority - 1), camera_process=config.camera_process,
+                      actuation=actuation)
 
 
 register_backend("sim", _from_config)

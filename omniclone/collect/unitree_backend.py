@@ -12,10 +12,10 @@ from typing import Any
 from omniclone.collect.backend import BackendError, register_backend
 
 
-def _from_config(config: Any):
+def _from_config(config: Any, actuation=None):
     from omniclone.unitree.backend import UnitreeBackendError, from_robot_config
 
-    backend = from_robot_config(config)
+    backend = from_robot_config(config, actuation)
     connect = backend.connect
 
     def connect_or_backend_error() -> None:

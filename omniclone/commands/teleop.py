@@ -35,9 +35,9 @@ def register(subparsers) -> None:
     )
     serve.add_argument("--listen", default=DEFAULT_ENDPOINT, metavar="HOST:PORT", help=f"address to listen on (default {DEFAULT_ENDPOINT}, loopback only)")
     serve.add_argument("--robot", default="sim", choices=("sim",), help="robot to drive (default: sim, the MuJoCo G1)")
-    serve.add_argument("--controller", metavar="NAME",
-                       help="tracker (default: the shipped transformer tracker; --controller-arg policy=FILE.onnx for another), "
-                       "replay (PD to the reference joints), hold, or package.module:Class")
+    serve.add_argument("--controller", metavar="SPEC",
+                       help="policy spec: default (the shipped transformer tracker), tracker:FILE.onnx, twist2:FILE.onnx[?drift=G], "
+                       "replay (PD to the reference joints), hold, or module:package.module:Class; the robot's PD follows its actuation model")
     serve.add_argument("--controller-arg", action="append", metavar="KEY=VALUE", help="keyword argument for the controller (repeatable)")
     serve.add_argument("--buffer", type=int, default=2, metavar="F", help="FIFO depth in frames: (F-1) control periods of deliberate delay to absorb jitter (default 2)")
     serve.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="control rate (default 50)")
@@ -164,7 +164,9 @@ def _serve(args: argparse.Namespace) -> int:
         log_path=log,
         phase_lock=PhaseLockConfig(enabled=not args.no_phase_lock),
     )
-    robot = make_robot(args.robot)
+    from omniclone.embodiment.actuation import actuation_of
+
+    robot = make_robot(args.robot, actuation_of(controller))
     try:
         server = TeleopServer(config, controller, robot, summary_stream=None if args.quiet else sys.stderr)
         address = server.open()

@@ -35,8 +35,9 @@ def register(subparsers) -> None:
     serve.add_argument("--robot", default="sim", metavar="BACKEND", help="sim (default: the MuJoCo G1) or unitree (a G1 over DDS, or `omniclone sim-bridge`)")
     serve.add_argument("--camera", default="render", choices=("render", "synthetic", "none"), help="sim head camera (default render)")
     serve.add_argument("--interface", default="lo", help="network interface for --robot unitree (default lo)")
-    serve.add_argument("--controller", default="auto", choices=("auto", "tracker", "joint_replay", "hold"),
-                       help="low-level controller: auto (the shipped tracker when installed, else joint_replay), tracker, joint_replay, hold")
+    serve.add_argument("--controller", default="default", metavar="SPEC",
+                       help="low-level controller, a policy spec: default (the shipped tracker), tracker:FILE.onnx, twist2:FILE.onnx[?drift=G], "
+                       "replay, hold, module:package.module:Class (aliases: auto, joint_replay); the robot's PD follows its actuation model")
     serve.add_argument("--tracker-checkpoint", metavar="FILE", help="tracker policy file instead of the shipped one")
     serve.add_argument("--duration", type=float, metavar="S", help="stop after this many seconds (default: until Ctrl-C)")
     serve.add_argument("--inference", default="process", choices=("process", "thread"),
@@ -154,7 +155,9 @@ def _serve(args: argparse.Namespace) -> int:
     config = ServeConfig(executor=executor, task=args.task, realtime_priority=0 if args.no_realtime else 10, log_path=log)
     robot_config = OmniCloneG1Config(backend=args.robot, camera=args.camera if policy.needs_image else "none",
                                      unitree=UnitreeBackendConfig(interface=args.interface))
-    backend = make_backend(robot_config)
+    from omniclone.embodiment.actuation import actuation_of
+
+    backend = make_backend(robot_config, actuation_of(controller))
     try:
         try:
             backend.connect()

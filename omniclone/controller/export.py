@@ -15,16 +15,17 @@ from pathlib import Path
 import numpy as np
 
 from omniclone.controller.observations import KEY_BODIES, ObservationLayout
-from omniclone.embodiment.g1 import ACTION_SCALE, DEFAULT_JOINT_POS, JOINT_NAMES, KD, KP
+from omniclone.embodiment.actuation import MJLAB_ACTUATION, ActuationModel
+from omniclone.embodiment.g1 import JOINT_NAMES
 from omniclone.embodiment.timing import POLICY_HZ
 
-METADATA_VERSION = 1
+METADATA_VERSION = 2  # 2: the actuation model (gains, default pose, action scale, torque limits, dt, damping)
 INPUT_NAME = "obs"
 OUTPUT_NAME = "actions"
 
 
-def policy_metadata(layout: ObservationLayout, architecture: str, extra: dict | None = None) -> dict[str, object]:
-    """Everything a runtime needs to know about a policy besides its weights."""
+def policy_metadata(layout: ObservationLayout, architecture: str, extra: dict | None = None, actuation: ActuationModel = MJLAB_ACTUATION) -> dict[str, object]:
+    """Everything a runtime needs to know about a policy besides its weights, its actuation model included."""
     meta: dict[str, object] = {
         "omniclone_tracker_version": METADATA_VERSION,
         "kind": layout.kind,
@@ -34,10 +35,11 @@ def policy_metadata(layout: ObservationLayout, architecture: str, extra: dict | 
         "future_offsets": list(layout.future_offsets),
         "key_bodies": list(KEY_BODIES),
         "joint_names": list(JOINT_NAMES),
-        "joint_stiffness": KP.tolist(),
-        "joint_damping": KD.tolist(),
-        "default_joint_pos": DEFAULT_JOINT_POS.tolist(),
-        "action_scale": ACTION_SCALE.tolist(),
+        "joint_stiffness": actuation.kp.tolist(),
+        "joint_damping": actuation.kd.tolist(),
+        "default_joint_pos": actuation.default_joint_pos.tolist(),
+        "action_scale": actuation.action_scale.tolist(),
+        "actuation": actuation.to_metadata(),
         "policy_hz": POLICY_HZ,
     }
     meta.update(extra or {})

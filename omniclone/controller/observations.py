@@ -17,6 +17,10 @@ Student (deployable, 2 tokens):
   reference  for each future frame: key-body positions (3) and orientations (6D) in the heading frame of the
              reference's current root (origin on the floor below it), and the reference root linear velocity
              in that frame (3). Nothing here needs the robot's global position or per-link velocities.
+  drift      (optional, `student_layout(drift=True)`) where the reference is relative to the robot: the
+             reference's current root position minus the robot's, in the robot's heading frame (3), and the
+             heading error as sin, cos (2). It needs the robot's estimated root pose (ground truth in
+             simulation, odometry on hardware); without it a student drifts off a walking reference.
 
 Future frames are taken at `future_offsets` policy steps ahead (default 0, 1, 2, 4, 8: the frame to
 track now and up to 160 ms ahead, what a teleoperation FIFO buffer or a VLA chunk can offer; a live
@@ -47,6 +51,7 @@ PRIVILEGED_SIZE = NUM_KEY_BODIES * 15 + 4
 REF_JOINTS_PER_FRAME = 2 * NUM_JOINTS
 REF_BODIES_PER_FRAME = NUM_KEY_BODIES * 9
 STUDENT_REF_PER_FRAME = NUM_KEY_BODIES * 9 + 3
+DRIFT_SIZE = 5
 
 
 @dataclass
@@ -115,18 +120,17 @@ def teacher_layout(future_offsets: tuple[int, ...] = DEFAULT_FUTURE_OFFSETS) -> 
     )
 
 
-def student_layout(future_offsets: tuple[int, ...] = DEFAULT_FUTURE_OFFSETS) -> ObservationLayout:
+def student_layout(future_offsets: tuple[int, ...] = DEFAULT_FUTURE_OFFSETS, drift: bool = False) -> ObservationLayout:
     f = len(future_offsets)
-    return ObservationLayout(
-        "student", tuple(future_offsets), (("proprio", PROPRIO_SIZE), ("reference", f * STUDENT_REF_PER_FRAME))
-    )
+    tokens = (("proprio", PROPRIO_SIZE), ("reference", f * STUDENT_REF_PER_FRAME)) + ((("drift", DRIFT_SIZE),) if drift else ())
+    return ObservationLayout("student", tuple(future_offsets), tokens)
 
 
-def layout_for(kind: str, future_offsets: tuple[int, ...] = DEFAULT_FUTURE_OFFSETS) -> ObservationLayout:
+def layout_for(kind: str, future_offsets: tuple[int, ...] = DEFAULT_FUTURE_OFFSETS, drift: bool = False) -> ObservationLayout:
     if kind == "teacher":
         return teacher_layout(future_offsets)
     if kind == "student":
-        return student_layout(future_offsets)
+        return student_layout(future_offsets, drift)
     raise ValueError(f"observation kind must be 'teacher' or 'student', got {kind!r}")
 
 
@@ -191,18 +195,36 @@ def student_reference_token(ref: ReferenceWindow) -> Array:
     return am.flatten_from(am.cat([per_frame, vel]), -2)
 
 
-def teacher_tokens(robot: RobotInputs, ref: ReferenceWindow, last_action: Array) -> list[Array]:
-    return [proprio_token(robot, last_action), privileged_token(robot), reference_joint_token(ref), reference_body_token(robot, ref)]
+def drift_token(robot: RobotInputs, ref: ReferenceWindow) -> Array:
+    """(B, 5): the reference's current root relative to the robot's root in the robot's heading frame, heading error (sin, cos)."""
+    heading = am.yaw_quat(robot.root_quat)
+    offset = am.quat_apply_inverse(heading, ref.root_pos[:, 0] - robot.root_pos)
+    rel = am.quat_mul(am.quat_conj(heading), am.yaw_quat(ref.root_quat[:, 0]))  # pure yaw (w, 0, 0, z)
+    w, z = rel[..., 0], rel[..., 3]
+    return am.cat([offset, am.stack([2.0 * w * z, 1.0 - 2.0 * z * z])])
 
 
-def student_tokens(robot: RobotInputs, ref: ReferenceWindow, last_action: Array) -> list[Array]:
-    return [proprio_token(robot, last_action), student_reference_token(ref)]
+_TOKENS = {
+    "proprio": lambda robot, ref, last: proprio_token(robot, last),
+    "privileged": lambda robot, ref, last: privileged_token(robot),
+    "ref_joints": lambda robot, ref, last: reference_joint_token(ref),
+    "ref_bodies": lambda robot, ref, last: reference_body_token(robot, ref),
+    "reference": lambda robot, ref, last: student_reference_token(ref),
+    "drift": lambda robot, ref, last: drift_token(robot, ref),
+}
+
+
+def tokens_for(layout: ObservationLayout, robot: RobotInputs, ref: ReferenceWindow, last_action: Array) -> list[Array]:
+    """The layout's tokens, in its order."""
+    unknown = [name for name, _ in layout.tokens if name not in _TOKENS]
+    if unknown:
+        raise ValueError(f"observation tokens {unknown} are not known (known: {sorted(_TOKENS)})")
+    return [_TOKENS[name](robot, ref, last_action) for name, _ in layout.tokens]
 
 
 def build_observation(layout: ObservationLayout, robot: RobotInputs, ref: ReferenceWindow, last_action: Array) -> Array:
     """The flat observation vector (B, layout.size), tokens concatenated in layout order."""
-    tokens = teacher_tokens(robot, ref, last_action) if layout.kind == "teacher" else student_tokens(robot, ref, last_action)
-    return am.cat(tokens)
+    return am.cat(tokens_for(layout, robot, ref, last_action))
 
 
 # -- numpy inputs from the runtime types ----------------------------------------------------------------
@@ -215,12 +237,12 @@ def robot_inputs_from_state(state: RobotState, privileged: bool) -> RobotInputs:
         joint_vel=np.asarray(state.joint_vel, dtype=np.float64)[None],
         root_quat=np.asarray(state.root_quat, dtype=np.float64)[None],
         root_ang_vel_b=np.asarray(state.imu_gyro, dtype=np.float64)[None],
+        root_pos=np.asarray(state.root_pos, dtype=np.float64)[None],
     )
     if privileged:
         if state.body_pos is None or state.body_lin_vel is None:
             raise ValueError("the teacher observation needs RobotState.body_* (privileged link states)")
         idx = TRACKED_BODY_INDICES
-        inputs.root_pos = np.asarray(state.root_pos, dtype=np.float64)[None]
         inputs.root_lin_vel = np.asarray(state.root_lin_vel, dtype=np.float64)[None]
         inputs.body_pos = state.body_pos[idx][None]
         inputs.body_quat = state.body_quat[idx][None]

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from omniclone.controller.observations import KEY_BODIES, ObservationLayout
-from omniclone.embodiment.g1 import ACTION_SCALE, DEFAULT_JOINT_POS, JOINT_NAMES, NUM_JOINTS
+from omniclone.embodiment.actuation import MJLAB_ACTUATION, ActuationModel
+from omniclone.embodiment.g1 import JOINT_NAMES, NUM_JOINTS
 from omniclone.embodiment.timing import POLICY_HZ
 
 
@@ -32,6 +33,7 @@ class OnnxPolicy:
         except json.JSONDecodeError as exc:
             raise PolicyMetadataError(f"{self.path}: metadata is not OmniClone's JSON ({exc})") from exc
         self.layout = self._check(self.metadata)
+        self.actuation = self._actuation(self.metadata)
         self.input_name = self.session.get_inputs()[0].name
         self.output_name = self.session.get_outputs()[0].name
 
@@ -43,16 +45,25 @@ class OnnxPolicy:
             raise PolicyMetadataError(f"{self.path}: joint_names differ from omniclone.embodiment.JOINT_NAMES")
         if tuple(meta.get("key_bodies", KEY_BODIES)) != KEY_BODIES:
             raise PolicyMetadataError(f"{self.path}: key_bodies {meta['key_bodies']} differ from {KEY_BODIES}")
-        if not np.allclose(meta["action_scale"], ACTION_SCALE, rtol=1e-6):
-            raise PolicyMetadataError(f"{self.path}: action_scale differs from omniclone.embodiment.ACTION_SCALE")
-        if not np.allclose(meta.get("default_joint_pos", DEFAULT_JOINT_POS), DEFAULT_JOINT_POS, atol=1e-9):
-            raise PolicyMetadataError(f"{self.path}: default_joint_pos differs from omniclone.embodiment.DEFAULT_JOINT_POS")
         if abs(float(meta["policy_hz"]) - POLICY_HZ) > 1e-9:
             raise PolicyMetadataError(f"{self.path}: policy_hz {meta['policy_hz']}, expected {POLICY_HZ}")
         layout = ObservationLayout(str(meta["kind"]), tuple(int(k) for k in meta["future_offsets"]), tuple((str(n), int(s)) for n, s in meta["observation_tokens"]))
         if "observation_size" in meta and int(meta["observation_size"]) != layout.size:
             raise PolicyMetadataError(f"{self.path}: observation_size {meta['observation_size']} != sum of tokens {layout.size}")
         return layout
+
+    def _actuation(self, meta: dict) -> ActuationModel:
+        """The file's actuation model; files from before metadata version 2 ran in mjlab's (and must say so)."""
+        if "actuation" not in meta:
+            legacy = ("action_scale", MJLAB_ACTUATION.action_scale), ("default_joint_pos", MJLAB_ACTUATION.default_joint_pos)
+            for key, expected in legacy:
+                if key in meta and not np.allclose(meta[key], expected, rtol=1e-6, atol=1e-9):
+                    raise PolicyMetadataError(f"{self.path}: {key} differs from mjlab's and the file has no actuation model")
+            return MJLAB_ACTUATION
+        try:
+            return ActuationModel.from_metadata(meta["actuation"], source=f"{self.path}: metadata")
+        except ValueError as exc:
+            raise PolicyMetadataError(str(exc)) from exc
 
     @property
     def kind(self) -> str:

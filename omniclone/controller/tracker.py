@@ -3,7 +3,8 @@
 Every 50 Hz loop (teleop server, LeRobot robot, VLA bridge, OmniBench runner) can run a
 checkpoint through this class: it builds the observation of the policy's kind from the
 `RobotState` and the reference window, runs the ONNX policy, and turns raw actions into PD
-targets (default pose + action scale x action, as the mjlab action term does in training).
+targets in the policy's own actuation model (its default pose + action scale x action, from the
+file's metadata; every runtime configures its PD from `controller.actuation`).
 A non-finite policy output is counted and the last good targets are held.
 """
 
@@ -17,7 +18,7 @@ import numpy as np
 from omniclone.controller.base import TrackerAction
 from omniclone.controller.observations import complete_bodies, observation_from_state
 from omniclone.controller.onnx_policy import OnnxPolicy
-from omniclone.embodiment.g1 import ACTION_SCALE, DEFAULT_JOINT_POS, NUM_JOINTS
+from omniclone.embodiment.g1 import NUM_JOINTS
 from omniclone.embodiment.state import RobotState
 from omniclone.motion.frame import ReferenceFrame
 
@@ -30,10 +31,11 @@ class TrackerController:
     def __init__(self, policy: OnnxPolicy | str | Path) -> None:
         self.policy = policy if isinstance(policy, OnnxPolicy) else OnnxPolicy(policy)
         self.layout = self.policy.layout
+        self.actuation = self.policy.actuation
         self.horizon = self.layout.horizon
         self.bad_outputs = 0  # policy outputs dropped for holding NaN/inf
         self._last_action = np.zeros(NUM_JOINTS)
-        self._last_targets = DEFAULT_JOINT_POS.copy()
+        self._last_targets = self.actuation.default_joint_pos.copy()
         self._completed: dict[int, tuple[ReferenceFrame, ReferenceFrame]] = {}  # id -> (frame, frame with link poses)
 
     def _with_bodies(self, reference: list[ReferenceFrame]) -> list[ReferenceFrame]:
@@ -73,7 +75,9 @@ class TrackerController:
         if not np.all(np.isfinite(action)):
             self.bad_outputs += 1
             return TrackerAction(self._last_targets.copy(), raw_action=self._last_action.copy(), head_targets=frame.head_pos, hand_targets=frame.hand_pos)
-        targets = DEFAULT_JOINT_POS + ACTION_SCALE * action
+        if self.actuation.action_clip is not None:
+            action = np.clip(action, -self.actuation.action_clip, self.actuation.action_clip)
+        targets = self.actuation.targets(action)
         self._last_action = action
         self._last_targets = targets
         return TrackerAction(targets, raw_action=action.copy(), head_targets=frame.head_pos, hand_targets=frame.hand_pos)

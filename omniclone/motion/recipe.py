@@ -82,6 +82,7 @@ class Recipe:
     segment_seconds: float = 10.0
     min_segment_seconds: float = 2.0
     path: Path | None = None
+    training: dict = field(default_factory=dict)  # the trainer's settings (read by omniclone.train, not here)
 
 
 @dataclass
@@ -152,7 +153,7 @@ def load_recipe(path: str | Path) -> Recipe:
 
 
 def recipe_from_dict(data: dict, path: str | Path = "<recipe>") -> Recipe:
-    known = {"name", "sources", "mix", "filters", "categories", "segment_seconds", "min_segment_seconds"}
+    known = {"name", "sources", "mix", "filters", "categories", "segment_seconds", "min_segment_seconds", "training"}
     unknown = sorted(set(data) - known)
     if unknown:
         raise RecipeError(path, ", ".join(unknown), "unknown field", f"fields among {sorted(known)}")
@@ -177,6 +178,9 @@ def recipe_from_dict(data: dict, path: str | Path = "<recipe>") -> Recipe:
     if not (seg > 0 and 0 < min_seg <= seg):
         raise RecipeError(path, "segment_seconds", f"{seg} with min_segment_seconds {min_seg}", "0 < min_segment_seconds <= segment_seconds")
     total = float(sum(mix.values()))
+    training = data.get("training") or {}
+    if not isinstance(training, dict):
+        raise RecipeError(path, "training", f"got {training!r}", "a mapping of trainer settings")
     return Recipe(
         name=str(data.get("name") or Path(str(path)).stem),
         sources=specs,
@@ -186,6 +190,7 @@ def recipe_from_dict(data: dict, path: str | Path = "<recipe>") -> Recipe:
         segment_seconds=seg,
         min_segment_seconds=min_seg,
         path=Path(path) if not str(path).startswith("<") else None,
+        training=dict(training),
     )
 
 

@@ -14,11 +14,11 @@ import numpy as np
 
 from omniclone import rotations as rot
 from omniclone.embodiment import head as H
+from omniclone.embodiment.actuation import MJLAB_ACTUATION, ActuationModel, configure_model
 from omniclone.embodiment.bodies import BODY_NAMES
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, DEFAULT_ROOT_HEIGHT, JOINT_NAMES, ROOT_JOINT_NAME
 from omniclone.embodiment.scene import IMU_ACC_SENSOR, IMU_GYRO_SENSOR, IMU_QUAT_SENSOR, SceneOptions, build_g1_model
 from omniclone.embodiment.state import RobotState
-from omniclone.embodiment.timing import DECIMATION
 from omniclone.motion.frame import ReferenceFrame
 
 
@@ -27,8 +27,13 @@ class G1SimConfig:
     """How the simulated G1 is built and stepped."""
 
     with_head: bool = True
-    decimation: int = DECIMATION
+    decimation: int | None = None  # physics steps per `step`; None: the actuation model's
     with_body_states: bool = True  # fill RobotState.body_* (privileged, cheap in simulation)
+    actuation: ActuationModel | None = None  # PD gains, torque limits, time step, damping; None: the model as built (mjlab's)
+
+    @property
+    def steps_per_control(self) -> int:
+        return self.decimation if self.decimation is not None else (self.actuation or MJLAB_ACTUATION).decimation
 
 
 class G1Sim:
@@ -37,6 +42,10 @@ class G1Sim:
     def __init__(self, config: G1SimConfig = G1SimConfig(), model: mujoco.MjModel | None = None) -> None:
         self.config = config
         self.model = model if model is not None else build_g1_model(SceneOptions(with_head=config.with_head))
+        if config.actuation is not None:
+            configure_model(self.model, config.actuation)
+        self.actuation = config.actuation or MJLAB_ACTUATION
+        self.decimation = config.steps_per_control
         self.data = mujoco.MjData(self.model)
         m = self.model
         root = m.joint(ROOT_JOINT_NAME)
@@ -73,7 +82,7 @@ class G1Sim:
 
     @property
     def control_dt(self) -> float:
-        return self.physics_dt * self.config.decimation
+        return self.physics_dt * self.decimation
 
     @property
     def time(self) -> float:
@@ -130,7 +139,7 @@ class G1Sim:
         self.data.ctrl[self._jc] = pd_targets
         if head_targets is not None and self.has_head:
             self.data.ctrl[self._head_ctrl] = np.clip(head_targets, H.HEAD_LOWER, H.HEAD_UPPER)
-        mujoco.mj_step(self.model, self.data, nstep=self.config.decimation)
+        mujoco.mj_step(self.model, self.data, nstep=self.decimation)
         self._stale = True
 
     def _refresh(self) -> None:
@@ -163,15 +172,9 @@ class G1Sim:
         bodies: dict[str, np.ndarray] = {}
         if self.config.with_body_states:
             ids = self._bodies
-            cvel = d.cvel[ids]  # [angular, linear] at the subtree CoM of the root, world frame
             xpos = d.xpos[ids].copy()
-            r = xpos - d.subtree_com[self._root_body]
-            w = cvel[:, :3]
-            lin = cvel[:, 3:].copy()
-            lin[:, 0] += w[:, 1] * r[:, 2] - w[:, 2] * r[:, 1]
-            lin[:, 1] += w[:, 2] * r[:, 0] - w[:, 0] * r[:, 2]
-            lin[:, 2] += w[:, 0] * r[:, 1] - w[:, 1] * r[:, 0]
-            bodies = dict(body_pos=xpos, body_quat=d.xquat[ids].copy(), body_lin_vel=lin, body_ang_vel=w.copy())
+            lin, ang = body_velocities(d.cvel[ids], xpos, d.subtree_com[self._root_body])
+            bodies = dict(body_pos=xpos, body_quat=d.xquat[ids].copy(), body_lin_vel=lin, body_ang_vel=ang)
         s = self._sensor
         root_ang_vel = np.empty(3)
         mujoco.mju_rotVecQuat(root_ang_vel, d.qvel[v0 + 3 : v0 + 6], root_quat)  # body-frame rate to world
@@ -217,6 +220,17 @@ class G1Sim:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def body_velocities(cvel: np.ndarray, xpos: np.ndarray, root_com: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World-frame linear and angular velocities (…, n, 3) of bodies at their origins, from MuJoCo's `cvel`.
+
+    `cvel` (…, n, 6) is [angular, linear] about the root subtree's centre of mass `root_com` (…, 3);
+    the linear part moves to each body origin `xpos` (…, n, 3): v = v_com + w x (xpos - com).
+    """
+    w = cvel[..., :3]
+    r = xpos - root_com[..., None, :]
+    return cvel[..., 3:] + np.cross(w, r), w.copy()
 
 
 def _as_slice(indices: np.ndarray) -> slice | np.ndarray:

@@ -1,21 +1,19 @@
-"""Choosing the controller a 50 Hz loop runs: a built-in name or any class implementing `Controller`."""
+"""Choosing the controller `teleop serve` runs: a policy spec (`omniclone.controller.spec`) plus options.
+
+`--controller` takes the grammar of every OmniClone command (`default`, `hold`, `replay`,
+`tracker:FILE.onnx`, `twist2:FILE.onnx[?drift=G]`, `module:package.module:Class` or a bare
+`package.module:Class`); `--controller-arg KEY=VALUE` adds keyword arguments. `tracker` alone is
+the shipped default, and `tracker` with `policy=PATH.onnx` another exported tracker (the older form).
+"""
 
 from __future__ import annotations
 
 import ast
-import importlib
 
 from omniclone.controller.base import Controller
+from omniclone.controller.spec import build_controller, parse_controller_spec
 
-DEFAULT_CONTROLLER: str = "tracker"
-# name -> "module:attribute" of the factory; `tracker` without options is the shipped default policy,
-# `tracker` with `policy=PATH.onnx` another exported tracker.
-BUILTIN: dict[str, tuple[str, ...]] = {
-    "replay": ("omniclone.controller.base:JointReplayController",),
-    "hold": ("omniclone.controller.base:HoldController",),
-    "tracker": ("omniclone.controller.tracker:TrackerController",),
-}
-DEFAULT_TRACKER: str = "omniclone.controller.tracker:default_tracker"
+DEFAULT_CONTROLLER: str = "default"
 
 
 def parse_options(pairs: list[str] | None) -> dict[str, object]:
@@ -32,35 +30,13 @@ def parse_options(pairs: list[str] | None) -> dict[str, object]:
     return out
 
 
-def _resolve(target: str):
-    module_name, _, attr = target.partition(":")
-    module = importlib.import_module(module_name)
-    return getattr(module, attr)
-
-
 def make_controller(spec: str = DEFAULT_CONTROLLER, options: dict[str, object] | None = None) -> Controller:
-    """`replay`, `hold`, `tracker`, or `package.module:Class`, constructed with `options` as keyword arguments."""
-    options = options or {}
-    candidates = BUILTIN.get(spec, (spec,) if ":" in spec else ())
-    if spec == "tracker" and not options:
-        candidates = (DEFAULT_TRACKER,)
-    if not candidates:
-        raise ValueError(f"controller {spec!r}: expected one of {sorted(BUILTIN)} or package.module:Class")
-    errors = []
-    factory = None
-    for target in candidates:
-        try:
-            factory = _resolve(target)
-            break
-        except (ImportError, AttributeError) as exc:
-            errors.append(f"{target}: {exc}")
-    if factory is None:
-        raise ValueError(f"controller {spec!r} cannot be loaded: " + "; ".join(errors))
+    """The controller a spec names, built with `options` as keyword arguments (ValueError when it cannot be)."""
+    options = dict(options or {})
+    if spec == "tracker":
+        policy = options.pop("policy", None)
+        spec = f"tracker:{policy}" if policy else "default"
     try:
-        controller = factory(**options)
-    except TypeError as exc:
+        return build_controller(parse_controller_spec(spec), options)
+    except ValueError as exc:
         raise ValueError(f"controller {spec!r}: {exc}") from None
-    if not isinstance(controller, Controller):
-        raise ValueError(f"controller {spec!r} does not implement omniclone.controller.Controller (horizon, reset, act)")
-    return controller
-

@@ -6,6 +6,7 @@ from typing import Protocol
 
 import numpy as np
 
+from omniclone.embodiment.actuation import MJLAB_ACTUATION, ActuationModel
 from omniclone.embodiment.state import RobotState
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.sim.g1sim import G1Sim, G1SimConfig
@@ -40,7 +41,8 @@ class SimRobot:
         self.sim.close()
 
 
-def make_robot(kind: str) -> TeleopRobot:
+def make_robot(kind: str, actuation: ActuationModel = MJLAB_ACTUATION) -> TeleopRobot:
+    """The robot `teleop serve` drives, its PD set up for the controller's actuation model."""
     if kind == "sim":
-        return SimRobot()
+        return SimRobot(G1Sim(G1SimConfig(actuation=actuation)))
     raise ValueError(f"robot {kind!r}: expected one of {ROBOTS}")

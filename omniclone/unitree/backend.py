@@ -7,7 +7,7 @@ It implements the robot's `RobotBackend` interface (`omniclone.collect.backend`)
 Phases: `startup` (inside `connect`: the joints move from the pose the robot reports to the default
 pose along a minimum-jerk path, `startup_s` long) -> `hold` (the default pose, until the control loop's
 first targets) -> `track` (every `write_targets` is sent at once as one `LowCmd_` with the
-embodiment's gains KP/KD) -> `damping` (latched until `disconnect`). A supervisor thread checks at
+the controller's actuation model: its gains and default pose) -> `damping` (latched until `disconnect`). A supervisor thread checks at
 100 Hz and damps on: stale state (no valid rt/lowstate for `state_timeout_s`), a silent control loop
 (no targets for `targets_timeout_s` while tracking), a fall (pelvis IMU tilt beyond `max_tilt_rad`);
 Ctrl-C, process exit and `disconnect` damp too. In damping it keeps sending the damping command at
@@ -31,7 +31,8 @@ from typing import Any
 import numpy as np
 
 from omniclone.embodiment import head as H
-from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, KD, KP, NUM_JOINTS
+from omniclone.embodiment.actuation import MJLAB_ACTUATION, ActuationModel
+from omniclone.embodiment.g1 import NUM_JOINTS
 from omniclone.embodiment.state import RobotState
 from omniclone.embodiment.timing import POLICY_DT
 from omniclone.unitree.config import UnitreeBackendConfig
@@ -61,8 +62,9 @@ class UnitreeBackend:
     camera_shape: tuple[int, int, int] = (H.HEAD_CAMERA_HEIGHT, H.HEAD_CAMERA_WIDTH, 3)
     max_clock_slew = 0.01
 
-    def __init__(self, config: UnitreeBackendConfig = UnitreeBackendConfig()) -> None:
+    def __init__(self, config: UnitreeBackendConfig = UnitreeBackendConfig(), actuation: ActuationModel = MJLAB_ACTUATION) -> None:
         self.config = config
+        self.actuation = actuation  # the gains sent with every joint command, and the pose the robot stands up to
         self.client: LowLevelClient | None = None
         self.phase = "disconnected"
         self.damp_reason: str | None = None
@@ -122,8 +124,8 @@ class UnitreeBackend:
             with self._lock:
                 if self.phase != "startup":
                     break
-                q = q0 + minimum_jerk(k / ticks) * (DEFAULT_JOINT_POS - q0)
-                self.client.send(joint_command(q, KP, KD, mode_machine=self._mode_machine))
+                q = q0 + minimum_jerk(k / ticks) * (self.actuation.default_joint_pos - q0)
+                self.client.send(joint_command(q, self.actuation.kp, self.actuation.kd, mode_machine=self._mode_machine))
                 self.startup_ticks += 1
             due += POLICY_DT
             time.sleep(max(0.0, due - time.perf_counter()))
@@ -188,7 +190,7 @@ class UnitreeBackend:
                 if k % send_every:
                     continue
                 if self.phase == "hold":
-                    self.client.send(joint_command(DEFAULT_JOINT_POS, KP, KD, mode_machine=self._mode_machine))
+                    self.client.send(joint_command(self.actuation.default_joint_pos, self.actuation.kp, self.actuation.kd, mode_machine=self._mode_machine))
                 elif self.phase == "damping":
                     self.client.send(damping_command(self._mode_machine, cfg.damping_kd))
 
@@ -240,7 +242,7 @@ class UnitreeBackend:
             if self.phase not in ("hold", "track"):
                 self.targets_ignored += 1
                 return
-            self.client.send(joint_command(joints, KP, KD, mode_machine=self._mode_machine))
+            self.client.send(joint_command(joints, self.actuation.kp, self.actuation.kd, mode_machine=self._mode_machine))
             self._last_targets = time.perf_counter()
             self.phase = "track"
             self.targets_sent += 1
@@ -269,6 +271,6 @@ class UnitreeBackend:
         }
 
 
-def from_robot_config(config: Any) -> UnitreeBackend:
+def from_robot_config(config: Any, actuation: ActuationModel | None = None) -> UnitreeBackend:
     """Factory for `register_backend("unitree", ...)`: the robot config carries `unitree: UnitreeBackendConfig`."""
-    return UnitreeBackend(getattr(config, "unitree", None) or UnitreeBackendConfig())
+    return UnitreeBackend(getattr(config, "unitree", None) or UnitreeBackendConfig(), actuation or MJLAB_ACTUATION)
