@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from omniclone.vla.environment import PARENT_ENV, TOKEN_ENV
+from omniclone.vla.groot_wires import AUTO, WIRE_MNP, WIRE_NPY, WIRES
 
 DEFAULT_POLICY_SERVER = "127.0.0.1:5555"
 
@@ -46,6 +47,9 @@ def register(subparsers) -> None:
     serve.add_argument("--threads", type=int, metavar="N", help="torch CPU threads for in-process inference (default: one less than the cores, at least 1)")
     serve.add_argument("--api-token", metavar="TOKEN", help=f"GR00T server API token (or ${TOKEN_ENV})")
     serve.add_argument("--timeout", type=float, default=15.0, metavar="S", help="GR00T server reply timeout (default 15, Isaac-GR00T's)")
+    serve.add_argument("--groot-wire", default=AUTO, choices=(AUTO, *WIRES),
+                       help=f"GR00T wire generation: {AUTO} (default: the server's first reply tells), {WIRE_NPY} (Isaac-GR00T N1.6/N1.7: "
+                            f"np.save arrays) or {WIRE_MNP} (Isaac-GR00T since 2026-05: msgpack_numpy arrays)")
     serve.add_argument("--log", metavar="FILE", help="JSONL log (default outputs/vla/serve-<time>.jsonl); a .summary.json is written beside it")
     serve.add_argument("--no-log", action="store_true", help="write no log")
     serve.add_argument("--no-realtime", action="store_true", help="normal scheduling for the control thread (default: SCHED_FIFO where permitted)")
@@ -86,6 +90,8 @@ def register(subparsers) -> None:
     server.add_argument("--listen", default=DEFAULT_POLICY_SERVER, metavar="HOST:PORT", help=f"address to bind (default {DEFAULT_POLICY_SERVER})")
     server.add_argument("--api-token", metavar="TOKEN", help=f"require this token on every request (or ${TOKEN_ENV})")
     server.add_argument("--insecure", action="store_true", help="allow a non-loopback address without an API token")
+    server.add_argument("--groot-wire", default=AUTO, choices=(AUTO, *WIRES),
+                        help=f"wire generation of the replies: {AUTO} (default: each client's, read from its requests), {WIRE_NPY} or {WIRE_MNP}")
     server.add_argument("--device", default="cpu", help="torch device (default cpu)")
     server.add_argument("--threads", type=int, metavar="N", help="torch CPU threads")
     server.set_defaults(handler=_policy_server)
@@ -96,13 +102,13 @@ def _default_threads() -> int:
 
 
 def open_policy(spec: str, *, device: str = "cpu", threads: int | None = None, api_token: str | None = None, timeout_s: float = 15.0,
-                inference: str = "thread"):
+                inference: str = "thread", wire: str = AUTO):
     """A `ChunkPolicy` for --policy: zmq://HOST:PORT is a GR00T server, anything else a LeRobot checkpoint directory
     (run in this process, or with inference="process" in a child policy server)."""
     if spec.startswith(("zmq://", "tcp://")):
         from omniclone.vla.groot_client import GR00TRemotePolicy
 
-        return GR00TRemotePolicy(spec, api_token=api_token, timeout_s=timeout_s)
+        return GR00TRemotePolicy(spec, api_token=api_token, timeout_s=timeout_s, wire=wire)
     threads = threads if threads is not None else _default_threads()
     if inference == "process":
         from omniclone.vla.policy_process import PolicyProcess
@@ -147,7 +153,7 @@ def _serve(args: argparse.Namespace) -> int:
     print(f"loading policy {args.policy} ...", file=sys.stderr, flush=True)
     try:
         policy = open_policy(args.policy, device=args.device, threads=args.threads, api_token=token, timeout_s=args.timeout,
-                             inference=args.inference)
+                             inference=args.inference, wire=args.groot_wire)
     except PolicyError as exc:
         raise CommandError(str(exc)) from None
     log = None if args.no_log else Path(args.log or f"outputs/vla/serve-{time.strftime('%Y%m%d-%H%M%S')}.jsonl")
@@ -278,11 +284,13 @@ def _policy_server(args: argparse.Namespace) -> int:
     except (PolicyError, ValueError) as exc:
         raise CommandError(str(exc)) from None
     try:
-        server = GR00TPolicyServer(service, host, port, api_token=token)
+        server = GR00TPolicyServer(service, host, port, api_token=token, wire=args.groot_wire)
     except Exception as exc:  # zmq.ZMQError: address in use, bad interface
         raise CommandError(f"cannot listen on {format_endpoint((host, port))}: {exc}") from None
     _stop_with_parent(server)
-    print(f"serving {policy.description} on {server.url} ({'token required' if token else 'no token'}); Ctrl-C or the kill endpoint stops it", flush=True)
+    wire = "wire auto" if args.groot_wire == AUTO else f"wire {args.groot_wire}"
+    print(f"serving {policy.description} on {server.url} ({'token required' if token else 'no token'}; {wire}); Ctrl-C or the kill endpoint stops it",
+          flush=True)
     try:
         server.serve()
     except KeyboardInterrupt:

@@ -1,12 +1,23 @@
 """Isaac-GR00T's policy-server wire format (the `gr00t.policy.server_client` protocol), without GR00T.
 
-Transport: ZeroMQ REQ/REP over TCP, one request in flight. Every message is msgpack:
-- request: {"endpoint": name, "data": {...} (endpoints that take input), "api_token": token (optional)};
-- numpy arrays anywhere inside travel as {"__ndarray_class__": True, "as_npy": <np.save bytes>}
-  (loaded with allow_pickle=False);
-- modality configs as {"__ModalityConfig_class__": True, "as_json": {delta_indices, modality_keys,
-  sin_cos_embedding_keys, mean_std_embedding_keys, action_configs}};
-- a failed call answers {"error": message}; a wrong token answers {"error": "Unauthorized: ..."}.
+Transport: ZeroMQ REQ/REP over TCP, one request in flight. Every message is msgpack (str keys,
+bytes as bin): a request {"endpoint": name, "data": {...} (endpoints that take input),
+"api_token": token (optional)}; a failed call answers {"error": message}, a wrong token
+{"error": "Unauthorized: Invalid API token"}.
+
+Two generations of it differ only in how arrays and modality configs travel (`WIRES`):
+- "n1.6" (the N1.6 and N1.7 releases): an array is {"__ndarray_class__": True, "as_npy": <np.save
+  bytes>} (loaded with allow_pickle=False); a modality config {"__ModalityConfig_class__": True,
+  "as_json": {delta_indices, modality_keys, sin_cos_embedding_keys, mean_std_embedding_keys,
+  action_configs}};
+- "mnp" (Isaac-GR00T since commit 3df8b38, 2026-05-07): an array is msgpack_numpy's map with bin
+  keys {b"nd": True, b"type": dtype.str, b"kind": b"", b"shape": [...], b"data": <raw C-order
+  bytes>}; a modality config {"__ModalityConfig__": True, "as_json": {...the same fields}}.
+`unpack` reads both (and reports which it met); `pack` writes one. A request that carries no array
+(ping, get_modality_config, reset) reads the same in both, so a server learns its client's
+generation from the first observation it gets and a client from the first modality config its
+server returns; until then a modality config can carry both markers (each generation's decoder
+finds its own). Object (pickle-bearing) and structured arrays are refused both ways.
 
 Endpoints: `ping` -> {"status": "ok", ...}; `get_action` with data {"observation", "options"} ->
 [action, info]; `reset` with data {"options"} -> info; `get_modality_config` -> {modality: config};
@@ -18,19 +29,32 @@ state {key: (B, T, D) float32}, language {key: [[text]] (B lists of T strings)};
 from __future__ import annotations
 
 import io
-from dataclasses import asdict, dataclass
+import json
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import msgpack
 import numpy as np
 
 from omniclone.collect.layout import GR00T_TASK_KEY, GR00T_VIDEO_NAME, GROUPS
+from omniclone.vla.groot_wires import AUTO, WIRE_MNP, WIRE_NPY, WIRES
 
 NDARRAY_TAG: str = "__ndarray_class__"
 MODALITY_TAG: str = "__ModalityConfig_class__"
+MODALITY_TAG_MNP: str = "__ModalityConfig__"
+_MNP_KEYS: tuple[str, ...] = ("nd", "type", "data")  # what every msgpack_numpy map holds (arrays add "kind", "shape")
 ENDPOINTS: tuple[str, ...] = ("ping", "kill", "get_action", "reset", "get_modality_config")
 LANGUAGE_KEY: str = f"annotation.{GR00T_TASK_KEY}"  # GR00T prefixes modality.json's annotation keys
-UNAUTHORIZED: str = "Unauthorized: Invalid API token"
+UNAUTHORIZED_PREFIX: str = "Unauthorized"  # how every Isaac-GR00T server starts a refused token's error
+UNAUTHORIZED: str = f"{UNAUTHORIZED_PREFIX}: Invalid API token"
+
+
+def check_wire(wire: str, *, auto: bool = True) -> str:
+    """`wire` if it names a generation (or "auto" where allowed), else a ValueError naming the choices."""
+    choices = (AUTO, *WIRES) if auto else WIRES
+    if wire not in choices:
+        raise ValueError(f"GR00T wire {wire!r}: expected one of {', '.join(choices)}")
+    return wire
 
 
 class ProtocolError(ValueError):
@@ -54,46 +78,114 @@ class ModalitySpec:
             raise ProtocolError(f"modality config: modality_keys must be a non-empty list of strings, got {self.modality_keys!r}")
 
 
-def _encode(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray):
-        buffer = io.BytesIO()
-        np.save(buffer, obj, allow_pickle=False)
-        return {NDARRAY_TAG: True, "as_npy": buffer.getvalue()}
-    if isinstance(obj, ModalitySpec):
-        return {MODALITY_TAG: True, "as_json": asdict(obj)}
-    if isinstance(obj, np.generic):
-        return obj.item()
-    raise TypeError(f"cannot send a {type(obj).__name__} over the GR00T protocol")
+def _plain_array(obj: np.ndarray) -> np.ndarray:
+    if obj.dtype.kind in "OV":
+        raise TypeError(f"cannot send a {obj.dtype} array over the GR00T protocol (object and structured arrays are refused)")
+    return np.ascontiguousarray(obj)
 
 
-def _decode(obj: dict) -> Any:
-    if NDARRAY_TAG in obj:
-        try:
-            return np.load(io.BytesIO(obj["as_npy"]), allow_pickle=False)
-        except (KeyError, ValueError, TypeError, OSError) as exc:
-            raise ProtocolError(f"malformed array payload: {exc}") from None
-    if MODALITY_TAG in obj:
-        fields = obj.get("as_json")
-        if not isinstance(fields, dict):
-            raise ProtocolError("malformed modality config payload")
-        try:
-            return ModalitySpec(**fields)
-        except TypeError as exc:
-            raise ProtocolError(f"malformed modality config: {exc}") from None
-    return obj
+def _encoder(wire: str, both_modality_tags: bool):
+    check_wire(wire, auto=False)
+
+    def encode(obj: Any) -> Any:
+        if isinstance(obj, np.ndarray):
+            arr = _plain_array(obj)
+            if wire == WIRE_NPY:
+                buffer = io.BytesIO()
+                np.save(buffer, arr, allow_pickle=False)
+                return {NDARRAY_TAG: True, "as_npy": buffer.getvalue()}
+            return {b"nd": True, b"type": arr.dtype.str, b"kind": b"", b"shape": list(arr.shape), b"data": arr.tobytes()}
+        if isinstance(obj, ModalitySpec):
+            tags = (MODALITY_TAG, MODALITY_TAG_MNP) if both_modality_tags else (MODALITY_TAG if wire == WIRE_NPY else MODALITY_TAG_MNP,)
+            return {**{tag: True for tag in tags}, "as_json": asdict(obj)}
+        if isinstance(obj, np.generic):
+            return obj.item()
+        raise TypeError(f"cannot send a {type(obj).__name__} over the GR00T protocol")
+
+    return encode
 
 
-def pack(message: Any) -> bytes:
-    return msgpack.packb(message, default=_encode, use_bin_type=True)
+def _field(obj: dict, key: str) -> Any:
+    """A value of a msgpack_numpy map: bin keys (b"nd") as it writes them, str keys from older packers."""
+    return obj[key.encode()] if key.encode() in obj else obj[key]
 
 
-def unpack(data: bytes) -> Any:
+def _decode_mnp(obj: dict) -> Any:
+    kind = obj.get(b"kind", obj.get("kind", b""))
+    if kind in (b"O", "O", b"V", "V"):
+        raise ProtocolError("refusing an object or structured msgpack_numpy array (it would need pickle)")
     try:
-        return msgpack.unpackb(data, object_hook=_decode, raw=False, strict_map_key=False)
+        dtype = np.dtype(_field(obj, "type"))
+        data = _field(obj, "data")
+        if _field(obj, "nd") is not True:  # a numpy scalar
+            return np.frombuffer(data, dtype=dtype)[0].item()
+        shape = tuple(int(n) for n in _field(obj, "shape"))
+        return np.frombuffer(data, dtype=dtype).reshape(shape).copy()
+    except (KeyError, ValueError, TypeError, IndexError) as exc:
+        raise ProtocolError(f"malformed msgpack_numpy array payload: {exc}") from None
+
+
+def _decode_modality(obj: dict) -> ModalitySpec:
+    payload = obj.get("as_json")
+    if isinstance(payload, (bytes, str)):  # some releases sent the fields as a JSON string
+        try:
+            payload = json.loads(payload)
+        except ValueError:
+            payload = None
+    if not isinstance(payload, dict):
+        raise ProtocolError("malformed modality config payload")
+    known = {f.name for f in fields(ModalitySpec)}
+    try:
+        return ModalitySpec(**{k: v for k, v in payload.items() if k in known})
+    except TypeError as exc:
+        raise ProtocolError(f"malformed modality config: {exc}") from None
+
+
+class _Decoder:
+    """msgpack object hook reading both generations; `seen` collects the generations of the tagged values met."""
+
+    def __init__(self) -> None:
+        self.seen: set[str] = set()
+
+    def __call__(self, obj: dict) -> Any:
+        if NDARRAY_TAG in obj:
+            self.seen.add(WIRE_NPY)
+            try:
+                return np.load(io.BytesIO(obj["as_npy"]), allow_pickle=False)
+            except (KeyError, ValueError, TypeError, OSError) as exc:
+                raise ProtocolError(f"malformed array payload: {exc}") from None
+        if all(key.encode() in obj or key in obj for key in _MNP_KEYS):
+            self.seen.add(WIRE_MNP)
+            return _decode_mnp(obj)
+        npy, mnp = MODALITY_TAG in obj, MODALITY_TAG_MNP in obj
+        if npy or mnp:
+            if npy != mnp:  # a config carrying both markers tells nothing
+                self.seen.add(WIRE_NPY if npy else WIRE_MNP)
+            return _decode_modality(obj)
+        return obj
+
+
+def pack(message: Any, wire: str = WIRE_NPY, *, both_modality_tags: bool = False) -> bytes:
+    """One message in generation `wire`; `both_modality_tags`: modality configs readable by either generation."""
+    return msgpack.packb(message, default=_encoder(wire, both_modality_tags), use_bin_type=True)
+
+
+def unpack_detect(data: bytes) -> tuple[Any, str | None]:
+    """A message of either generation, and the generation its arrays and modality configs use (None: none told)."""
+    decoder = _Decoder()
+    try:
+        message = msgpack.unpackb(data, object_hook=decoder, raw=False, strict_map_key=False)
     except ProtocolError:
         raise
     except (ValueError, TypeError, msgpack.UnpackException) as exc:
         raise ProtocolError(f"not a msgpack message: {exc}") from None
+    if len(decoder.seen) > 1:
+        raise ProtocolError(f"a message mixing both GR00T wire generations ({', '.join(sorted(decoder.seen))})")
+    return message, next(iter(decoder.seen), None)
+
+
+def unpack(data: bytes) -> Any:
+    return unpack_detect(data)[0]
 
 
 def omniclone_modality(chunk: int = 16, history: tuple[int, ...] = (0,), *, video: bool = True) -> dict[str, ModalitySpec]:

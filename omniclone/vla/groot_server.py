@@ -2,7 +2,10 @@
 
 `GR00TPolicyServer` answers the five endpoints on a ZeroMQ REP socket, checks the optional API token
 on every request, and never dies on a bad message (it answers {"error": ...} as Isaac-GR00T's server
-does). It binds to loopback unless told otherwise. `ChunkPolicyService` turns a `ChunkPolicy`
+does). It binds to loopback unless told otherwise. It reads both wire generations
+(`groot_protocol.WIRES`) and answers each request in its client's: the one of the request's own
+arrays, else the last one a client used (N1.6 before any), with modality configs marked for both
+until a forced `wire` says otherwise. `ChunkPolicyService` turns a `ChunkPolicy`
 into the GR00T policy interface with the omniclone_g1 modality config (`groot_protocol.omniclone_modality`),
 validating observations the way GR00T's strict policies do.
 """
@@ -17,7 +20,18 @@ import numpy as np
 
 from omniclone.collect.layout import GROUPS
 from omniclone.vla.action_space import group_names
-from omniclone.vla.groot_protocol import UNAUTHORIZED, ModalitySpec, ProtocolError, check_observation, omniclone_modality, pack, unpack
+from omniclone.vla.groot_protocol import (
+    AUTO,
+    UNAUTHORIZED,
+    WIRE_NPY,
+    ModalitySpec,
+    ProtocolError,
+    check_observation,
+    check_wire,
+    omniclone_modality,
+    pack,
+    unpack_detect,
+)
 from omniclone.vla.policy import ChunkPolicy, PolicyObservation
 
 logger = logging.getLogger(__name__)
@@ -71,12 +85,15 @@ class ChunkPolicyService:
 class GR00TPolicyServer:
     """ZeroMQ REP server for one `ServedPolicy`; `port=0` picks a free port (see `.port`)."""
 
-    def __init__(self, policy: ServedPolicy, host: str = LOOPBACK, port: int = 0, *, api_token: str | None = None) -> None:
+    def __init__(self, policy: ServedPolicy, host: str = LOOPBACK, port: int = 0, *, api_token: str | None = None,
+                 wire: str = AUTO) -> None:
         import zmq
 
         self._zmq = zmq
         self.policy = policy
         self.api_token = api_token
+        self.forced_wire = None if check_wire(wire) == AUTO else wire
+        self.client_wire: str | None = None  # the generation of the last request that carried arrays
         # The process-wide context: a private one would be terminated by the garbage collector in
         # whatever thread drops the last reference (the 50 Hz loop, say), blocking it while any socket lives.
         self.context = zmq.Context.instance()
@@ -111,16 +128,24 @@ class GR00TPolicyServer:
         self.running = False
         return {"status": "ok", "message": "Server stopping"}
 
+    def _pack(self, reply: Any, request_wire: str | None) -> bytes:
+        if self.forced_wire:
+            return pack(reply, self.forced_wire)
+        return pack(reply, request_wire or self.client_wire or WIRE_NPY, both_modality_tags=True)
+
     def handle(self, message: bytes) -> bytes:
         """One request -> one reply (never raises)."""
         self.requests += 1
+        wire = None
         try:
-            request = unpack(message)
+            request, wire = unpack_detect(message)
+            if wire is not None:
+                self.client_wire = wire
             if not isinstance(request, dict):
                 raise ProtocolError(f"request must be a map, got {type(request).__name__}")
             if self.api_token is not None and request.get("api_token") != self.api_token:
                 self.rejected += 1
-                return pack({"error": UNAUTHORIZED})
+                return self._pack({"error": UNAUTHORIZED}, wire)
             endpoint = request.get("endpoint", "get_action")
             if endpoint not in self._handlers:
                 raise ProtocolError(f"Unknown endpoint: {endpoint}")
@@ -129,11 +154,11 @@ class GR00TPolicyServer:
             if takes_input and not isinstance(data, dict):
                 raise ProtocolError("request data must be a map of keyword arguments")
             result = handler(**data) if takes_input else handler()
-            return pack(result)
+            return self._pack(result, wire)
         except Exception as exc:  # noqa: BLE001 - any failure is the client's answer, never the server's end
             self.errors += 1
             logger.info("GR00T server: request failed: %s", exc)
-            return pack({"error": str(exc)})
+            return self._pack({"error": str(exc)}, wire)
 
     def serve(self, stop: threading.Event | None = None, poll_ms: int = 100) -> None:
         """Answer requests until `kill`, `stop` or `close`."""

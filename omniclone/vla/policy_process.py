@@ -63,7 +63,7 @@ class PolicyProcess:
         at = ready.rfind(" on zmq://")
         served, url = ready[len(READY_MARK) : at], ready[at + 4 :].split()[0]
         try:
-            self.remote = GR00TRemotePolicy(url, api_token=token, timeout_s=timeout_s)
+            self.remote = GR00TRemotePolicy(url, api_token=token, timeout_s=timeout_s, check_widths=False)  # our own server: the layout's widths
         except PolicyError:
             self.close()
             raise

@@ -76,8 +76,9 @@ def test_remote_policy_round_trips_through_the_loopback_server(served, rng):
         np.testing.assert_allclose(chunk, direct, rtol=0, atol=2e-6)
         np.testing.assert_allclose(seen.state_array(), obs.state_array(), rtol=0, atol=0)
         assert np.array_equal(seen.image_array(), obs.image_array()) and seen.task == obs.task
+        assert policy.resets == 1  # after the width probe on connect
         remote.reset()
-        assert policy.resets == 1
+        assert policy.resets == 2
     finally:
         remote.close()
 
