@@ -1,4 +1,5 @@
-"""`omniclone dataset upload|replay`: ship a recorded LeRobot dataset to the Hub, or replay an episode in sim."""
+"""`omniclone dataset upload|replay|export`: ship a recorded LeRobot dataset to the Hub, replay an episode in sim, or
+export it in the layout Isaac-GR00T trains on."""
 
 from __future__ import annotations
 
@@ -7,11 +8,13 @@ import json
 import os
 from pathlib import Path
 
+GR00T_CONFIG_FILE = "omniclone_g1_config.py"  # written beside an Isaac-GR00T export
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "dataset",
-        help="upload a recorded dataset to the Hugging Face Hub, or replay an episode in simulation",
+        help="upload a recorded dataset to the Hugging Face Hub, replay an episode in simulation, or export it for Isaac-GR00T",
         description="Work with LeRobot datasets recorded by `lerobot-record --robot.type=omniclone_g1`.",
     )
     jobs = parser.add_subparsers(dest="dataset_command", metavar="JOB", title="jobs")
@@ -49,6 +52,24 @@ def register(subparsers) -> None:
     rp.add_argument("--video", help="also write the replay, seen by the tracking camera, to this mp4")
     rp.add_argument("--json", help="write the report as JSON here")
     rp.set_defaults(handler=run_replay)
+
+    ex = jobs.add_parser(
+        "export",
+        help="write a recorded dataset in the LeRobot v2.1 layout Isaac-GR00T post-trains on",
+        description=(
+            "Write a copy of a recorded (LeRobot v3.0) dataset in the layout Isaac-GR00T's LeRobotEpisodeLoader reads: "
+            "LeRobot v2.1, one parquet and one mp4 per episode (data/chunk-CCC/episode_EEEEEE.parquet, "
+            "videos/chunk-CCC/KEY/episode_EEEEEE.mp4), meta/info.json, episodes.jsonl, tasks.jsonl, "
+            "episodes_stats.jsonl, and the recording's meta/modality.json and meta/stats.json; beside them "
+            f"{GR00T_CONFIG_FILE}, the file Isaac-GR00T's launch_finetune.py takes as --modality-config-path. The "
+            "recording is not changed; videos are hard-linked (or copied), never re-encoded."
+        ),
+    )
+    ex.add_argument("--format", required=True, choices=("groot",), help="groot: Isaac-GR00T's LeRobot v2.1 layout")
+    ex.add_argument("root", metavar="DATASET", help="dataset folder (the --dataset.root of lerobot-record)")
+    ex.add_argument("out", metavar="OUT", help="new folder to write (must not exist)")
+    ex.add_argument("--chunk", type=int, default=16, metavar="N", help=f"action chunk length (steps) in {GR00T_CONFIG_FILE} (default 16)")
+    ex.set_defaults(handler=run_export)
     parser.set_defaults(handler=lambda args: parser.print_help() or 2)
 
 
@@ -123,4 +144,23 @@ def run_replay(args: argparse.Namespace) -> int:
         print(f"video: {args.video}")
     if args.json:
         Path(args.json).write_text(json.dumps(r.as_dict(), indent=2))
+    return 0
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from omniclone.cli import CommandError
+    from omniclone.collect.groot_export import ExportError, export_groot
+    from omniclone.vla.groot_protocol import isaac_gr00t_config_source
+
+    if args.chunk < 1:
+        raise CommandError(f"--chunk must be at least 1, got {args.chunk}")
+    try:
+        report = export_groot(args.root, args.out, extra_files={GR00T_CONFIG_FILE: isaac_gr00t_config_source(args.chunk)})
+    except ExportError as exc:
+        raise CommandError(str(exc)) from None
+    out = Path(args.out)
+    print(f"{out}: {report.episodes} episode(s), {report.frames} frames in Isaac-GR00T's LeRobot v2.1 layout "
+          f"({len(report.files)} files; {report.linked_videos} video(s) hard-linked)")
+    print(f"post-train with Isaac-GR00T: python gr00t/experiment/launch_finetune.py --dataset-path {out.resolve()} "
+          f"--modality-config-path {(out / GR00T_CONFIG_FILE).resolve()} --embodiment-tag NEW_EMBODIMENT ...")
     return 0

@@ -238,3 +238,36 @@ def check_observation(observation: Any, modality: dict[str, ModalitySpec]) -> in
         if not (isinstance(texts, list) and len(texts) == batch and all(isinstance(t, list) and len(t) == 1 and isinstance(t[0], str) for t in texts)):
             raise ProtocolError(f"observation['language'][{key!r}] must be {batch} lists of one string each")
     return int(batch)
+
+
+def isaac_gr00t_config_source(chunk: int = 16) -> str:
+    """Isaac-GR00T's `--modality-config-path` file for omniclone_g1 data (N1.6 and later): the modality config an
+    omniclone policy server reports (`omniclone_modality(chunk)`), every action group absolute joint space, registered
+    as the NEW_EMBODIMENT tag; its keys are the groups of the dataset's `meta/modality.json`."""
+    modality = omniclone_modality(chunk)
+
+    def entry(name: str) -> str:
+        spec = modality[name]
+        extra = f", action_configs=[_ABSOLUTE] * {len(spec.modality_keys)}" if name == "action" else ""
+        indices = f"list(range({chunk}))" if name == "action" else repr(spec.delta_indices)
+        return f'    "{name}": ModalityConfig(delta_indices={indices}, modality_keys={spec.modality_keys!r}{extra}),'
+
+    return "\n".join([
+        f'"""omniclone_g1 for Isaac-GR00T post-training: {chunk}-step chunks of the whole-body command, absolute joint space.',
+        "",
+        "Written by `omniclone dataset export --format groot`; pass it as --modality-config-path with --embodiment-tag NEW_EMBODIMENT.",
+        '"""',
+        "",
+        "from gr00t.configs.data.embodiment_configs import register_modality_config",
+        "from gr00t.data.embodiment_tags import EmbodimentTag",
+        "from gr00t.data.types import ActionConfig, ActionFormat, ActionRepresentation, ActionType, ModalityConfig",
+        "",
+        "_ABSOLUTE = ActionConfig(rep=ActionRepresentation.ABSOLUTE, type=ActionType.NON_EEF, format=ActionFormat.DEFAULT)",
+        "",
+        "omniclone_g1_config = {",
+        *(entry(name) for name in modality),
+        "}",
+        "",
+        "register_modality_config(omniclone_g1_config, embodiment_tag=EmbodimentTag.NEW_EMBODIMENT)",
+        "",
+    ])

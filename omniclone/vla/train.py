@@ -36,7 +36,9 @@ import yaml
 from omniclone.collect.layout import ACTION_NAMES, GROUPS, STATE_NAMES
 from omniclone.vla.lerobot_policy import ACTION_KEY, FEATURES_FILE, STATE_KEY
 
-RECIPE_KEYS = frozenset({"name", "description", "policy", "train", "features", "normalization", "hub_weights", "serve", "notes"})
+RECIPE_KEYS = frozenset({"name", "description", "policy", "train", "features", "normalization", "hub_weights", "serve", "notes",
+                         "isaac_gr00t"})
+ISAAC_GR00T_FINETUNE: str = "gr00t/experiment/launch_finetune.py"  # Isaac-GR00T's post-training entry (N1.6 and later)
 STAT_KEYS_RANGES = (("min", "max"), ("q01", "q99"), ("q10", "q90"))
 
 
@@ -57,6 +59,7 @@ class Recipe:
     hub_weights: str | None = None
     serve: dict[str, Any] = field(default_factory=dict)
     description: str = ""
+    isaac_gr00t: dict[str, Any] = field(default_factory=dict)  # launch_finetune.py options (`vla-train --trainer isaac-gr00t`)
 
     @property
     def policy_type(self) -> str:
@@ -93,7 +96,7 @@ def load_recipe(path: str | Path) -> Recipe:
             f"{path}: the policy section needs either type (a LeRobot policy type trained from scratch: act, diffusion, "
             "groot, ...) or path (pretrained weights to fine-tune, e.g. lerobot/smolvla_base), not both"
         )
-    for section in ("train", "serve", "normalization", "features"):
+    for section in ("train", "serve", "normalization", "features", "isaac_gr00t"):
         if not isinstance(data.get(section) or {}, dict):
             raise RecipeError(f"{path}: {section} must be a mapping")
     features = data.get("features") or {}
@@ -110,6 +113,7 @@ def load_recipe(path: str | Path) -> Recipe:
         hub_weights=data.get("hub_weights"),
         serve=dict(data.get("serve") or {}),
         description=str(data.get("description") or ""),
+        isaac_gr00t=dict(data.get("isaac_gr00t") or {}),
     )
     if recipe.std_floor < 0 or recipe.range_floor < 0:
         raise RecipeError(f"{path}: normalization floors must be >= 0")
@@ -283,6 +287,25 @@ def lerobot_train_command(recipe: Recipe, view: Path, output_dir: Path, *, repo_
     argv += [f"--policy.{k}={_cli_value(v)}" for k, v in policy.items()]
     argv += [f"--{k}={_cli_value(v)}" for k, v in train.items()]
     argv.append(f"--output_dir={output_dir}")
+    return argv + list(extra or [])
+
+
+def isaac_gr00t_command(recipe: Recipe, dataset: Path, config_file: Path, output_dir: Path, *, python: str = "python",
+                        overrides: dict[str, Any] | None = None, extra: list[str] | None = None) -> list[str]:
+    """Isaac-GR00T's `launch_finetune.py` argument list (run in a clone of Isaac-GR00T) for a recipe's `isaac_gr00t`
+    section on an exported dataset (`omniclone dataset export --format groot`): keys become --kebab-case options,
+    true / false become --flag / --no-flag (its tyro command line)."""
+    if not recipe.isaac_gr00t:
+        raise RecipeError(f"{recipe.path}: no isaac_gr00t section (the launch_finetune.py options)")
+    options = {"embodiment_tag": "NEW_EMBODIMENT", "num_gpus": 1, **recipe.isaac_gr00t, **(overrides or {})}
+    argv = [python, ISAAC_GR00T_FINETUNE, f"--dataset-path={dataset}", f"--modality-config-path={config_file}",
+            f"--output-dir={output_dir}"]
+    for key, value in options.items():
+        flag = key.replace("_", "-")
+        if isinstance(value, bool):
+            argv.append(f"--{flag}" if value else f"--no-{flag}")
+        else:
+            argv.append(f"--{flag}={value}")
     return argv + list(extra or [])
 
 
