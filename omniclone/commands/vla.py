@@ -73,7 +73,14 @@ def register(subparsers) -> None:
     train.add_argument("--batch-size", type=int, metavar="N", help="batch size (overrides the recipe)")
     train.add_argument("--device", metavar="DEV", help="torch device (default: LeRobot's choice, cuda when present)")
     train.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a recipe entry, e.g. policy.chunk_size=50 or train.save_freq=100 (repeatable)")
-    train.add_argument("--dry-run", action="store_true", help="build the view and print the lerobot-train command without running it")
+    train.add_argument("--dry-run", action="store_true", help="build the view and print the training command without running it")
+    train.add_argument("--trainer", default="lerobot", choices=("lerobot", "isaac-gr00t"),
+                       help="lerobot (default: lerobot-train on a view of the dataset) or isaac-gr00t (the recipe's isaac_gr00t "
+                            "section: export the dataset in Isaac-GR00T's layout, run its launch_finetune.py)")
+    train.add_argument("--isaac-gr00t-dir", metavar="DIR", help="a clone of Isaac-GR00T with its environment, for --trainer isaac-gr00t "
+                                                                "(or $ISAAC_GR00T_DIR)")
+    train.add_argument("--isaac-gr00t-python", default="python", metavar="CMD",
+                       help="the interpreter of that environment (default python; e.g. .venv/bin/python)")
     train.add_argument("lerobot_args", nargs=argparse.REMAINDER, help="-- then extra lerobot-train arguments")
     train.set_defaults(handler=_train)
 
@@ -205,6 +212,48 @@ def _parse_sets(items: list[str]) -> dict[str, dict]:
     return out
 
 
+def _train_isaac_gr00t(args: argparse.Namespace, recipe, overrides: dict, output: Path) -> int:
+    """Export the dataset in Isaac-GR00T's layout under OUT/dataset and run (or print) its launch_finetune.py on it."""
+    import shlex
+    import subprocess
+
+    from omniclone.cli import CommandError
+    from omniclone.collect.groot_export import ExportError, export_groot
+    from omniclone.commands.dataset import GR00T_CONFIG_FILE
+    from omniclone.vla.groot_protocol import isaac_gr00t_config_source
+    from omniclone.vla.train import ISAAC_GR00T_FINETUNE, RecipeError, isaac_gr00t_command
+
+    if not recipe.isaac_gr00t:
+        raise CommandError(f"{recipe.path}: --trainer isaac-gr00t needs an isaac_gr00t section in the recipe (see recipes/vla/groot.yaml)")
+    repo = args.isaac_gr00t_dir or os.environ.get("ISAAC_GR00T_DIR")
+    if not args.dry_run and not (repo and (Path(repo) / ISAAC_GR00T_FINETUNE).is_file()):
+        raise CommandError(f"--trainer isaac-gr00t runs {ISAAC_GR00T_FINETUNE} in a clone of Isaac-GR00T with its environment (a GPU "
+                           f"machine): give --isaac-gr00t-dir (or $ISAAC_GR00T_DIR){f'; {repo} has no {ISAAC_GR00T_FINETUNE}' if repo else ''}. "
+                           "--dry-run exports the dataset and prints the command")
+    chunk = int(recipe.serve.get("chunk", 16))
+    dataset = (output / "dataset").resolve()
+    train_dir = (output / "train").resolve()
+    if train_dir.exists():
+        raise CommandError(f"{train_dir} exists: choose another --output")
+    try:
+        export_groot(args.dataset, dataset, extra_files={GR00T_CONFIG_FILE: isaac_gr00t_config_source(chunk)})
+        argv = isaac_gr00t_command(recipe, dataset, dataset / GR00T_CONFIG_FILE, train_dir, python=args.isaac_gr00t_python,
+                                   overrides=overrides, extra=[a for a in args.lerobot_args if a != "--"])
+    except (ExportError, RecipeError) as exc:
+        raise CommandError(str(exc)) from None
+    print(f"exported {dataset} (Isaac-GR00T's LeRobot v2.1 layout, {chunk}-step chunks)", file=sys.stderr)
+    print(f"(cd {repo or 'ISAAC_GR00T_DIR'} && {shlex.join(argv)})", file=sys.stderr, flush=True)
+    if args.dry_run:
+        return 0
+    result = subprocess.run(argv, cwd=repo)
+    if result.returncode != 0:
+        raise CommandError(f"{ISAAC_GR00T_FINETUNE} failed with exit status {result.returncode}")
+    print(f"trained into {train_dir}; serve a checkpoint with Isaac-GR00T's gr00t/eval/run_gr00t_server.py --model-path "
+          f"{train_dir}/checkpoint-N --embodiment-tag NEW_EMBODIMENT, then: omniclone vla-serve --policy zmq://GPU_HOST:5555 "
+          f"--chunk {chunk} --exec {recipe.serve.get('exec', 8)}")
+    return 0
+
+
 def _train(args: argparse.Namespace) -> int:
     import subprocess
     import time
@@ -231,6 +280,10 @@ def _train(args: argparse.Namespace) -> int:
         overrides["steps"] = args.steps
     if args.batch_size is not None:
         overrides["batch_size"] = args.batch_size
+    if args.trainer == "isaac-gr00t":  # Isaac-GR00T fetches its base model on its own machine
+        isaac = {"max_steps": args.steps, "global_batch_size": args.batch_size}
+        output = Path(args.output or f"outputs/vla/{recipe.name}-isaac-gr00t-{time.strftime('%Y%m%d-%H%M%S')}")
+        return _train_isaac_gr00t(args, recipe, {k: v for k, v in isaac.items() if v is not None}, output)
     if recipe.hub_weights and not args.dry_run and not hub_weights_available(recipe.hub_weights):
         raise CommandError(
             f"recipe {recipe.name} fine-tunes the pretrained weights {recipe.hub_weights} from the Hugging Face Hub; they are not "

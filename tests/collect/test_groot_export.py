@@ -217,3 +217,25 @@ def test_the_isaac_gr00t_config_file_registers_the_dataset_modality(recorded, tm
     mod = json.loads((out / "meta" / "modality.json").read_text())
     assert config["state"].modality_keys == list(mod["state"]) and config["video"].modality_keys == list(mod["video"])
     assert config["language"].modality_keys == [f"annotation.{k}" for k in mod["annotation"]]
+
+
+def test_vla_train_with_isaac_gr00t_exports_and_prints_the_post_training_command(recorded, tmp_path, capsys):
+    import omniclone
+    from omniclone.cli import main
+
+    recipe = Path(omniclone.__file__).resolve().parents[1] / "recipes" / "vla" / "groot.yaml"
+    out = tmp_path / "run"
+    argv = ["vla-train", "--recipe", str(recipe), "--dataset", str(recorded["root"]), "--output", str(out), "--trainer", "isaac-gr00t"]
+    assert main([*argv, "--steps", "500", "--dry-run"]) == 0
+    err = capsys.readouterr().err
+    dataset = (out / "dataset").resolve()
+    assert check_loader_layout(dataset) == [] and (dataset / "omniclone_g1_config.py").is_file()
+    command = err.strip().splitlines()[-1]
+    assert command == (
+        f"(cd ISAAC_GR00T_DIR && python gr00t/experiment/launch_finetune.py --dataset-path={dataset} "
+        f"--modality-config-path={dataset}/omniclone_g1_config.py --output-dir={(out / 'train').resolve()} --embodiment-tag=NEW_EMBODIMENT "
+        "--num-gpus=1 --base-model-path=nvidia/GR00T-N1.6-3B --max-steps=500 --global-batch-size=32 --save-steps=5000 "
+        "--save-total-limit=4 --dataloader-num-workers=4 --no-tune-llm --no-tune-visual --tune-projector --tune-diffusion-model)")
+    # without a clone of Isaac-GR00T it says what it needs, before exporting anything
+    assert main([*argv[:-4], "--output", str(tmp_path / "run2"), "--trainer", "isaac-gr00t", "--isaac-gr00t-dir", str(tmp_path)]) == 2
+    assert f"{tmp_path} has no gr00t/experiment/launch_finetune.py" in capsys.readouterr().err and not (tmp_path / "run2").exists()
