@@ -13,7 +13,7 @@ Two generations of it differ only in how arrays and modality configs travel (`WI
 - "mnp" (Isaac-GR00T since commit 3df8b38, 2026-05-07): an array is msgpack_numpy's map with bin
   keys {b"nd": True, b"type": dtype.str, b"kind": b"", b"shape": [...], b"data": <raw C-order
   bytes>}; a modality config {"__ModalityConfig__": True, "as_json": {...the same fields}}.
-`unpack` reads both (and reports which it met); `pack` writes one. A request that carries no array
+`unpack` reads both (`unpack_detect` also tells which one a message used); `pack` writes one. A request that carries no array
 (ping, get_modality_config, reset) reads the same in both, so a server learns its client's
 generation from the first observation it gets and a client from the first modality config its
 server returns; until then a modality config can carry both markers (each generation's decoder
