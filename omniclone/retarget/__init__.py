@@ -10,7 +10,7 @@
 from omniclone.retarget.body_stream import BodyPosePacket, BodyStreamError, decode_body_pose, encode_body_pose
 from omniclone.retarget.calibration import Calibration, CalibrationError, calibrate, g1_proportions
 from omniclone.retarget.human import HumanFrame, HumanMotion, load_human_motion
-from omniclone.retarget.quality import MotionQuality, motion_quality
+from omniclone.retarget.quality import FollowQuality, MotionQuality, follow_quality, motion_quality
 from omniclone.retarget.retargeter import (
     OFFLINE_CONFIG,
     RetargetConfig,
@@ -31,6 +31,7 @@ __all__ = [
     "BodyStreamError",
     "Calibration",
     "CalibrationError",
+    "FollowQuality",
     "FootConfig",
     "HumanFrame",
     "HumanMotion",
@@ -45,6 +46,7 @@ __all__ = [
     "decode_body_pose",
     "detect_skeleton",
     "encode_body_pose",
+    "follow_quality",
     "g1_proportions",
     "load_human_motion",
     "motion_quality",

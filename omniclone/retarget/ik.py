@@ -31,19 +31,23 @@ class FrameTask:
     orientation: np.ndarray | None = None
     position_weight: float = 1.0
     orientation_weight: float = 0.1
+    # SDK indices of the joints this task may move (the root never then); None: the root and every joint.
+    # A hand task given only its arm's joints cannot trade the pelvis height or the legs for reach.
+    joints: tuple[int, ...] | None = None
 
 
 @dataclass(frozen=True)
 class _Layout:
     """Tasks laid out as least-squares rows: which rows of the stacked 6-row frame Jacobians, in which order."""
 
-    frame_ids: list[int]
-    rows: np.ndarray  # into the (6 * tasks) stacked Jacobian rows
+    frame_ids: list[int]  # each frame once, however many tasks drive it
+    rows: np.ndarray  # into the (6 * frames) stacked Jacobian rows, task by task
     block_of_row: np.ndarray  # the 3-row error block (one per position or orientation target) of each row
     limit: np.ndarray  # per error block, m or rad
-    pos_frames: list[int]
-    rot_frames: list[int]
+    pos_frames: np.ndarray  # index into frame_ids of each position target
+    rot_frames: np.ndarray  # likewise for each orientation target
     block_order: np.ndarray  # error blocks [positions..., orientations...] -> row order
+    column_mask: np.ndarray | None  # (rows, nv) 0 where a task may not move a velocity column; None: no task restricted
 
 
 @dataclass
@@ -96,7 +100,8 @@ class G1IK:
         lim = joint_limits()
         self._lower = lim.lower + config.limit_margin
         self._upper = lim.upper - config.limit_margin
-        self._vel = np.minimum(VELOCITY_LIMIT * config.velocity_limit_scale, config.max_joint_speed)
+        # rad/s each joint may move (SDK order): the motors' limits, scaled, capped by max_joint_speed
+        self.velocity_bound = np.minimum(VELOCITY_LIMIT * config.velocity_limit_scale, config.max_joint_speed)
         self._vidx = self.kin.velocity_indices  # Pinocchio v index of each SDK joint
         self._nv = self.model.nv
 
@@ -125,7 +130,7 @@ class G1IK:
         frames and kinds of target (a streaming retargeter's every frame); targets and weights are read each call."""
         has_pos = [t.position is not None and t.position_weight > 0 for t in tasks]
         has_rot = [t.orientation is not None and t.orientation_weight > 0 for t in tasks]
-        key = tuple(zip([t.frame for t in tasks], has_pos, has_rot))
+        key = tuple(zip([t.frame for t in tasks], has_pos, has_rot, [t.joints for t in tasks]))
         layout = self._layouts.get(key)
         if layout is None:
             layout = self._layout(tasks, has_pos, has_rot)
@@ -151,24 +156,37 @@ class G1IK:
     def _layout(self, tasks: list[FrameTask], has_pos: list[bool], has_rot: list[bool]) -> "_Layout":
         cfg = self.config
         fids = [self.frame_id(t.frame) for t in tasks]
-        rows, limits = [], []
+        unique = list(dict.fromkeys(fids))
+        slot = [unique.index(f) for f in fids]  # each task's frame among the unique ones
+        rows, limits, row_task = [], [], []
         for k, (p, r) in enumerate(zip(has_pos, has_rot)):
             if p:
-                rows += [6 * k, 6 * k + 1, 6 * k + 2]
+                rows += [6 * slot[k], 6 * slot[k] + 1, 6 * slot[k] + 2]
+                row_task += [k] * 3
                 limits.append(cfg.max_position_error)
             if r:
-                rows += [6 * k + 3, 6 * k + 4, 6 * k + 5]
+                rows += [6 * slot[k] + 3, 6 * slot[k] + 4, 6 * slot[k] + 5]
+                row_task += [k] * 3
                 limits.append(cfg.max_orientation_error)
         # error blocks are computed as [positions..., orientations...]; rows go task by task
         keys = [2 * k for k in range(len(tasks)) if has_pos[k]] + [2 * k + 1 for k in range(len(tasks)) if has_rot[k]]
+        mask = None
+        if any(t.joints is not None for t in tasks):
+            task_mask = np.ones((len(tasks), self._nv))
+            for k, t in enumerate(tasks):
+                if t.joints is not None:
+                    task_mask[k] = 0.0
+                    task_mask[k, self._vidx[list(t.joints)]] = 1.0
+            mask = task_mask[np.array(row_task, dtype=np.int64)]
         return _Layout(
-            frame_ids=fids,
+            frame_ids=unique,
             rows=np.array(rows, dtype=np.int64),
             block_of_row=np.repeat(np.arange(len(limits)), 3),
             limit=np.array(limits, dtype=np.float64),
-            pos_frames=[f for f, p in zip(fids, has_pos) if p],
-            rot_frames=[f for f, r in zip(fids, has_rot) if r],
+            pos_frames=np.array([slot[k] for k, p in enumerate(has_pos) if p], dtype=np.int64),
+            rot_frames=np.array([slot[k] for k, r in enumerate(has_rot) if r], dtype=np.int64),
             block_order=np.argsort(np.array(keys, dtype=np.int64), kind="stable"),
+            column_mask=mask,
         )
 
     def solve(
@@ -181,25 +199,53 @@ class G1IK:
         posture: np.ndarray | None = None,
         fix_root: bool = False,
         posture_weight: float | np.ndarray | None = None,
+        guess: IKState | None = None,
+        root_step: tuple[np.ndarray, float] | None = None,
     ) -> IKState:
         """Move `init` towards the tasks. `dt` (s) enables the joint velocity limits for that time step.
 
         `posture_weight` (scalar or per joint) overrides the config's pull towards `posture` for this call.
+        `guess` (e.g. the previous motion extrapolated) is where the iterations start instead of `init`; the
+        velocity limits still count from `init` (the guess is first brought within them and the joint limits).
+        `root_step` (centre (3,) m world, radius m) bounds the root's translation from `init` to the centre plus or
+        minus the radius on each axis of the root's frame.
         """
         pin = self.pin
         model, data = self.model, self.data
         cfg = self.config
-        q = self.kin.to_pinocchio_q(init.root_pos, init.root_quat, init.joint_pos)
-        joints = np.asarray(init.joint_pos, dtype=np.float64).copy()
         posture = DEFAULT_JOINT_POS if posture is None else np.asarray(posture, dtype=np.float64)
         w_post = cfg.posture_weight if posture_weight is None else posture_weight
         nv, vidx = self._nv, self._vidx
         budget_lo = np.full(nv, -np.inf)
         budget_hi = np.full(nv, np.inf)
-        if dt is not None and np.all(np.isfinite(self._vel)):
-            budget_lo[vidx] = -self._vel * dt
-            budget_hi[vidx] = self._vel * dt
+        bounded = dt is not None and np.all(np.isfinite(self.velocity_bound))
+        if bounded:
+            budget_lo[vidx] = -self.velocity_bound * dt
+            budget_hi[vidx] = self.velocity_bound * dt
+        R_init = None
+        if root_step is not None:
+            # the free flyer's velocity is in the root's frame: the world step, turned into it
+            R_init = rot.quat_to_matrix(np.asarray(init.root_quat, dtype=np.float64))
+            centre = R_init.T @ np.asarray(root_step[0], dtype=np.float64)
+            budget_lo[:3] = centre - root_step[1]
+            budget_hi[:3] = centre + root_step[1]
+        start = init if guess is None else guess
+        joints = np.asarray(start.joint_pos, dtype=np.float64).copy()
+        root_pos = np.asarray(start.root_pos, dtype=np.float64)
         spent = np.zeros(nv)
+        if guess is not None:
+            base = np.asarray(init.joint_pos, dtype=np.float64)
+            step = joints - base
+            if bounded:
+                step = np.clip(step, budget_lo[vidx], budget_hi[vidx])
+            inside = (base >= self._lower) & (base <= self._upper)  # a joint outside its limits is left where it is
+            joints = np.where(inside, np.clip(base + step, self._lower, self._upper), base)
+            spent[vidx] = joints - base
+            if R_init is not None:
+                local = np.clip(R_init.T @ (root_pos - init.root_pos), np.minimum(budget_lo[:3], 0.0), np.maximum(budget_hi[:3], 0.0))
+                root_pos = init.root_pos + R_init @ local
+                spent[:3] = local
+        q = self.kin.to_pinocchio_q(root_pos, start.root_quat, joints)
         rows = self._prepare(tasks)
         layout, sqrt_w = rows.layout, rows.sqrt_weight
         lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -208,8 +254,11 @@ class G1IK:
             pin.computeJointJacobians(model, data, q)
             pin.updateFramePlacements(model, data)
             A = np.array([get_jacobian(model, data, fid, lwa) for fid in layout.frame_ids]).reshape(-1, nv)[layout.rows]
-            errors = [rows.pos_targets - np.array([oMf[fid].translation for fid in layout.pos_frames]).reshape(-1, 3)]
-            errors += [log3(R @ oMf[fid].rotation.T)[None] for fid, R in zip(layout.rot_frames, rows.rot_targets)]
+            if layout.column_mask is not None:
+                A *= layout.column_mask
+            placement = np.array([oMf[fid].homogeneous for fid in layout.frame_ids])  # (frames, 4, 4)
+            errors = [rows.pos_targets - placement[layout.pos_frames, :3, 3]]
+            errors += [log3(R @ placement[f, :3, :3].T)[None] for f, R in zip(layout.rot_frames, rows.rot_targets)]
             blocks = np.concatenate(errors)[layout.block_order]
             # errors beyond their limit are shortened, so Gauss-Newton steps stay in the linear range
             norms = np.sqrt(np.einsum("ij,ij->i", blocks, blocks))

@@ -16,7 +16,8 @@ import numpy as np
 
 from omniclone import rotations as rot
 from omniclone.embodiment.bodies import BODY_INDEX, BODY_NAMES, FEET, ROOT_BODY
-from omniclone.embodiment.g1 import DEFAULT_JOINT_POS
+from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, JOINT_NAMES
+from omniclone.embodiment.kinematics import g1_kinematics
 from omniclone.motion.clip import MotionClip
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.retarget.calibration import Calibration, CalibrationError, calibrate
@@ -29,6 +30,15 @@ from omniclone.retarget.targets import FootConfig, Targets, TargetBuilder
 _FEET_IDX = np.array([BODY_INDEX[f] for f in FEET])
 _ROOT = BODY_INDEX[ROOT_BODY]
 _BODIES = list(BODY_NAMES)
+# What each limb target may move. The shoulders follow the trunk (the waist); an elbow or a wrist the waist and
+# its own arm's joints; a knee only its own leg's. The root answers to the pelvis target and to the
+# feet alone, so a hand or a knee the limb cannot reach this frame (a joint at its speed bound,
+# a human reach longer than the G1's) is not chased by squatting or shifting the pelvis.
+_LEG = {side: tuple(i for i, n in enumerate(JOINT_NAMES) if n.startswith(f"{side}_") and any(p in n for p in ("hip", "knee", "ankle")))
+        for side in ("left", "right")}
+_WAIST = tuple(i for i, n in enumerate(JOINT_NAMES) if n.startswith("waist_"))
+_ARM = {side: _WAIST + tuple(i for i, n in enumerate(JOINT_NAMES) if n.startswith(f"{side}_") and any(p in n for p in ("shoulder", "elbow", "wrist")))
+        for side in ("left", "right")}
 
 
 @dataclass(frozen=True)
@@ -48,18 +58,11 @@ class TaskWeights:
     wrist: float = 1.0
 
 
-# rad/s, every joint. Faster human motion (punches, hop push-offs: 10-27 rad/s at elbows and ankles) is
-# followed at this speed and caught up as soon as the human slows. Why this value:
-# - the retargeting issue's bound for a smooth reference, < 0.3 rad between 30 Hz frames (9 rad/s),
-#   less a margin for the 30 Hz resampling;
-# - what trackers learn from: in Unitree's LAFAN1-G1 retargets (26 clips, 30 Hz) 99.6 % of joint-frames
-#   move slower than 8.5 rad/s (p99 6.5, p99.9 11);
-# - what the G1 follows: a position-only PD with mjlab's gains (kd = 2 zeta armature omega) spends kd * v
-#   of torque on damping alone; at 8.5 rad/s that is 25-39 % of the effort limit of the hip, knee, waist,
-#   ankle and arm motors, and 8.5 rad/s is 23-43 % of their no-load speeds (20-37 rad/s). (The 4010
-#   wrist pitch/yaw motors, 5 N m against kd 1.07, top out at 4.7 rad/s under these gains whatever the
-#   reference does.)
-DEFAULT_MAX_JOINT_SPEED = 8.5
+# Joint speed bounds are per joint: the G1 motors' own velocity limits (`embodiment.g1.VELOCITY_LIMIT`,
+# 20-37 rad/s), so the reference moves as fast as the human wherever the robot can. One global bound
+# (8.5 rad/s before) held the joints behind the human for long stretches of fast mocap (active in 32 % of
+# the frames of a LAFAN1 dance clip) and, while the arms lagged, let the IK chase the hands with the pelvis.
+# A tighter reference for a given tracker: `joint_speed_scale` < 1, or `max_joint_speed` (every joint).
 
 
 @dataclass(frozen=True)
@@ -68,17 +71,35 @@ class RetargetConfig:
 
     iterations: int = 2  # IK iterations per frame, warm started from the previous frame
     first_frame_iterations: int = 40  # the first frame starts from the default pose
-    velocity_limits: bool = True  # the motors' velocity limits (and max_joint_speed) bound each frame's joint change
-    max_joint_speed: float | None = DEFAULT_MAX_JOINT_SPEED  # rad/s, every joint; None: the motors' limits only
+    velocity_limits: bool = True  # per-joint speed bounds (below) limit each frame's joint change
+    joint_speed_scale: float = 1.0  # x the motors' velocity limits, per joint
+    max_joint_speed: float | None = None  # rad/s every joint is held to as well; None: the scaled motor limits only
     posture_weight: float = 3e-3  # pull of free joints (wrists, arm twist at a straight elbow) to the default pose
     smoothness_weight: float = 1e-2  # pull of every joint towards its previous-frame angle (no sudden branch switches)
+    extrapolate: bool = True  # start each frame's IK from the last two solutions carried on at their velocity
+    # Levenberg-Marquardt damping of each IK step: a target just beyond a stretched leg or arm (singular there)
+    # makes undamped Gauss-Newton steps overshoot, and the joint chatters frame to frame at its speed bound
+    damping: float = 1e-2
+    # m/s the root may move faster than the scaled human pelvis: where the planted feet held it away from its target
+    # (a stance the G1's legs cannot take), it catches up when a foot lifts instead of jumping; None: unbounded
+    root_catch_up_speed: float | None = 1.0
     pelvis_tilt_share: float = 0.5  # part of the trunk's tilt the pelvis takes (the waist takes the rest)
     weights: TaskWeights = field(default_factory=TaskWeights)
     contact: ContactThresholds = field(default_factory=ContactThresholds)
     feet: FootConfig = field(default_factory=FootConfig)
 
 
-OFFLINE_CONFIG = RetargetConfig(iterations=6)
+OFFLINE_CONFIG = RetargetConfig(iterations=3)
+
+
+def floor_shift(sole: np.ndarray, contact: np.ndarray) -> np.ndarray:
+    """Vertical shift (m) that puts the lowest planted sole (contact weight > 0.5) on the floor and no sole below it.
+
+    `sole` (..., 2): each foot's lowest sole point above the floor; `contact` (..., 2) the feet's contact weights.
+    """
+    planted = contact > 0.5
+    dz = np.where(planted.any(axis=-1), -np.min(np.where(planted, sole, np.inf), axis=-1), 0.0)
+    return np.maximum(dz, -np.min(sole, axis=-1))
 
 
 class RetargetInputError(ValueError):
@@ -120,11 +141,19 @@ class StreamingRetargeter:
         speed = float("inf") if config.max_joint_speed is None else float(config.max_joint_speed)
         if not speed > 0:
             raise ValueError(f"max_joint_speed must be positive (rad/s) or None, got {config.max_joint_speed}")
-        self._ik = G1IK(IKConfig(posture_weight=config.posture_weight, max_joint_speed=speed))
+        if not config.joint_speed_scale > 0:
+            raise ValueError(f"joint_speed_scale must be positive, got {config.joint_speed_scale}")
+        self._ik = G1IK(IKConfig(damping=config.damping, posture_weight=config.posture_weight, velocity_limit_scale=config.joint_speed_scale,
+                                 max_joint_speed=speed))
         self.stats = RetargetStats()
         self._reset_motion()
 
     # -- set-up --------------------------------------------------------------------------------------
+
+    @property
+    def joint_speed_bound(self) -> np.ndarray:
+        """rad/s each joint (SDK order) may move between frames; inf where `velocity_limits` is off."""
+        return self._ik.velocity_bound if self.config.velocity_limits else np.full(len(JOINT_NAMES), np.inf)
 
     def _bind(self, names: tuple[str, ...]) -> None:
         self.skeleton = get_skeleton(self._skeleton_arg, names)
@@ -134,6 +163,8 @@ class StreamingRetargeter:
     def _reset_motion(self) -> None:
         self._builder: TargetBuilder | None = None
         self._state: IKState | None = None
+        self._state_before: IKState | None = None  # the solution before `_state`, and the time step between them
+        self._last_dt: float | None = None
         self._last: ReferenceFrame | None = None
         self._last_time: float | None = None
         self._last_kp: np.ndarray | None = None
@@ -179,6 +210,11 @@ class StreamingRetargeter:
         Before calibration an unusable frame raises `RetargetInputError`; afterwards bad frames are
         counted in `stats.dropped` and the last good reference is returned, so a control loop never stops.
         """
+        return self._push(frame, timestamp, reference=True)
+
+    def _push(self, frame: np.ndarray | HumanFrame, timestamp: float, *, reference: bool):
+        """`push`; with `reference=False` (offline retargeting) the solved `IKState` instead of a `ReferenceFrame`:
+        no body poses, velocities or floor shift (`retarget` shifts the whole clip at once)."""
         timestamp = float(timestamp)
         try:
             k = self.keypoints_of(frame)
@@ -210,8 +246,9 @@ class StreamingRetargeter:
                                           contact=self.config.contact, feet=self.config.feet)
         dt = None if self._last_time is None else timestamp - self._last_time
         targets = self._builder.build(k, dt)
-        state, body_pos, body_quat = self._on_floor(self._solve(targets, dt), targets)
-        ref = self._reference(state, body_pos, body_quat, timestamp, dt)
+        state = self._solve(targets, dt)  # the next frame starts from here; the floor shift is the output's alone
+        ref = self._reference(*self._on_floor(state, targets), timestamp, dt) if reference else state
+        self._state_before, self._last_dt = self._state, dt
         self._state, self._last, self._last_time, self._last_kp = state, ref, timestamp, k
         self.last_targets = targets
         self.stats.frames += 1
@@ -237,17 +274,16 @@ class StreamingRetargeter:
             FrameTask("pelvis", pos["pelvis"], ori["pelvis"], w.pelvis_position, w.pelvis_orientation),
             FrameTask("torso_link", None, ori["torso_link"], 0.0, w.torso_orientation),
         ]
-        for f, foot in enumerate(FEET):
+        for f, (foot, side) in enumerate(zip(FEET, ("left", "right"))):
             c = float(t.contact[f])
-            tasks.append(
-                FrameTask(foot, pos[foot], ori[foot], w.ankle + c * (w.ankle_planted - w.ankle),
-                          w.foot_orientation + c * (w.foot_orientation_planted - w.foot_orientation))
-            )
+            # a lifted foot moves its own leg; only a planted one holds the body (root and other leg) over it
+            tasks.append(FrameTask(foot, pos[foot], ori[foot], w.ankle + c * (w.ankle_planted - w.ankle),
+                                   w.foot_orientation + c * (w.foot_orientation_planted - w.foot_orientation)))
         for side in ("left", "right"):
-            tasks.append(FrameTask(f"{side}_knee_link", pos[f"{side}_knee_link"], None, w.knee, 0.0))
-            tasks.append(FrameTask(f"{side}_shoulder_roll_link", pos[f"{side}_shoulder_roll_link"], None, w.shoulder, 0.0))
-            tasks.append(FrameTask(f"{side}_elbow_link", pos[f"{side}_elbow_link"], None, w.elbow, 0.0))
-            tasks.append(FrameTask(f"{side}_wrist_yaw_link", pos[f"{side}_wrist_yaw_link"], None, w.wrist, 0.0))
+            tasks.append(FrameTask(f"{side}_knee_link", pos[f"{side}_knee_link"], None, w.knee, 0.0, joints=_LEG[side]))
+            tasks.append(FrameTask(f"{side}_shoulder_roll_link", pos[f"{side}_shoulder_roll_link"], None, w.shoulder, 0.0, joints=_WAIST))
+            tasks.append(FrameTask(f"{side}_elbow_link", pos[f"{side}_elbow_link"], None, w.elbow, 0.0, joints=_ARM[side]))
+            tasks.append(FrameTask(f"{side}_wrist_yaw_link", pos[f"{side}_wrist_yaw_link"], None, w.wrist, 0.0, joints=_ARM[side]))
         return tasks
 
     def _solve(self, targets: Targets, dt: float | None) -> IKState:
@@ -259,18 +295,29 @@ class StreamingRetargeter:
         limit_dt = dt if cfg.velocity_limits else None
         w = cfg.posture_weight + cfg.smoothness_weight
         posture = (cfg.posture_weight * DEFAULT_JOINT_POS + cfg.smoothness_weight * self._state.joint_pos) / w
-        return self._ik.solve(tasks, self._state, dt=limit_dt, iterations=cfg.iterations, posture=posture, posture_weight=w)
+        root_step = None
+        if dt and cfg.root_catch_up_speed is not None and self.last_targets is not None:
+            # the root moves with the scaled human pelvis, and at most root_catch_up_speed faster
+            root_step = (targets.positions["pelvis"] - self.last_targets.positions["pelvis"], cfg.root_catch_up_speed * dt)
+        return self._ik.solve(tasks, self._state, dt=limit_dt, iterations=cfg.iterations, posture=posture, posture_weight=w,
+                              guess=self._predict(dt) if cfg.extrapolate else None, root_step=root_step)
+
+    def _predict(self, dt: float | None) -> IKState | None:
+        """The last two solutions carried on at their velocity for `dt`: where this frame's IK starts."""
+        prev, before, prev_dt = self._state, self._state_before, self._last_dt
+        if before is None or not dt or not prev_dt:
+            return None
+        r = dt / prev_dt
+        turn = rot.quat_mul(prev.root_quat, rot.quat_conj(before.root_quat))  # the root's last rotation, world frame
+        turn = turn if turn[0] >= 0 else -turn
+        turn = rot.quat_normalize(np.concatenate([turn[:1], r * turn[1:]]))  # the same rotation rate (small angles)
+        return IKState(prev.root_pos + r * (prev.root_pos - before.root_pos), rot.quat_mul(turn, prev.root_quat),
+                       prev.joint_pos + r * (prev.joint_pos - before.joint_pos))
 
     def _on_floor(self, state: IKState, targets: Targets) -> tuple[IKState, np.ndarray, np.ndarray]:
-        """Shift the robot vertically so the lowest planted sole touches the floor and no sole is below it.
-
-        Returns the shifted state and its 30 body positions and orientations.
-        """
+        """The state shifted vertically onto the floor (`floor_shift`), and its 30 body positions and orientations."""
         body_pos, body_quat = self._ik.frame_poses(state, _BODIES)
-        sole = lowest_sole_points(body_pos[_FEET_IDX], body_quat[_FEET_IDX])
-        planted = targets.contact > 0.5
-        dz = -float(sole[planted].min()) if planted.any() else 0.0
-        dz = max(dz, -float(sole.min()))
+        dz = float(floor_shift(lowest_sole_points(body_pos[_FEET_IDX], body_quat[_FEET_IDX]), targets.contact))
         if dz != 0.0:
             state = IKState(state.root_pos + np.array([0.0, 0.0, dz]), state.root_quat, state.joint_pos)
             body_pos[:, 2] += dz
@@ -308,6 +355,8 @@ class RetargetResult:
     targets: dict[str, np.ndarray]  # G1 link -> (T, 3) scaled human position
     contact: np.ndarray  # (T, 2)
     calibration: Calibration
+    human_hips: np.ndarray  # (T, 3) the human's mid-hip (m, unscaled) at each clip frame
+    joint_speed_bound: np.ndarray  # (29,) rad/s the IK held each joint to
 
     def end_effector_error(self) -> dict[str, dict[str, float]]:
         """Per link, mean and max distance (m) between the robot's link and the scaled human's target."""
@@ -317,6 +366,13 @@ class RetargetResult:
             err = np.linalg.norm(reached - target, axis=1)
             out[link] = {"mean": float(err.mean()), "max": float(err.max())}
         return out
+
+    def bound_active(self) -> np.ndarray:
+        """(T,) frames whose step from the previous frame has some joint at its speed bound (the first: False)."""
+        clip = self.clip
+        step = np.abs(np.diff(clip.joint_pos, axis=0))
+        active = (step >= self.joint_speed_bound * clip.dt * (1 - 1e-6)).any(axis=1)
+        return np.concatenate([[False], active])
 
 
 def retarget(
@@ -352,14 +408,18 @@ def retarget(
     contact = np.empty((T, 2))
     targets: dict[str, np.ndarray] = {}
     for i in range(T):
-        ref = streamer.push(human.positions[i], i / fps)
-        root_pos[i], root_quat[i], joint_pos[i] = ref.root_pos, ref.root_quat, ref.joint_pos
+        s = streamer._push(human.positions[i], i / fps, reference=False)
+        quat = s.root_quat if i == 0 or float(s.root_quat @ root_quat[i - 1]) >= 0 else -s.root_quat
+        root_pos[i], root_quat[i], joint_pos[i] = s.root_pos, quat, s.joint_pos
         t = streamer.last_targets
         contact[i] = t.contact
         for link, p in t.positions.items():
             targets.setdefault(link, np.empty((T, 3)))[i] = p
         if progress is not None:
             progress(i + 1, T)
+    # the floor shift of every frame at once, from the feet's batched forward kinematics (what `push` does per frame)
+    feet_pos, feet_quat = g1_kinematics().fk(root_pos, root_quat, joint_pos, FEET)
+    root_pos[:, 2] += floor_shift(lowest_sole_points(feet_pos, feet_quat), contact)
     cal = streamer.calibration
     meta = {
         "retargeted_from": motion.source,
@@ -369,7 +429,9 @@ def retarget(
         "calibrated": calibration is not None,
         "skipped_reference_frames": skipped,
         "max_joint_speed": config.max_joint_speed if config.velocity_limits else None,
+        "joint_speed_scale": config.joint_speed_scale if config.velocity_limits else None,
     }
     clip = MotionClip(fps=fps, root_pos=root_pos, root_quat=root_quat, joint_pos=joint_pos, name=motion.name,
                       source=f"retargeted:{motion.source}", meta=meta)
-    return RetargetResult(clip, targets, contact, cal)
+    hips = human.keypoints()[:, [KP["left_hip"], KP["right_hip"]]].mean(axis=1)
+    return RetargetResult(clip, targets, contact, cal, hips, streamer.joint_speed_bound.copy())

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from omniclone.embodiment import TRACKED_BODY_INDICES, joint_limits
+from omniclone.embodiment.g1 import VELOCITY_LIMIT
 from omniclone.motion import load_motion
-from omniclone.retarget import OFFLINE_CONFIG, StreamingRetargeter, calibrate, load_human_motion, motion_quality, retarget
-from omniclone.retarget.retargeter import DEFAULT_MAX_JOINT_SPEED
+from omniclone.retarget import OFFLINE_CONFIG, StreamingRetargeter, calibrate, follow_quality, load_human_motion, motion_quality, retarget
 from omniclone.retarget.bvh import Bvh, read_bvh
 
 from .operators import operator
@@ -42,9 +42,16 @@ def test_cmu_clips_retarget_to_valid_g1_motions(cmu_results, name):
     assert q.lowest_foot_point > -0.01  # no sole more than 1 cm below the floor
     assert q.stance_foot_speed < 0.05  # planted feet do not slide
     assert q.stance_fraction > 0.1  # and feet are on the floor (01_03 climbs onto obstacles much of the time)
-    assert q.largest_joint_step < 0.3, q  # no jumps: the joint speed bound holds even where the human is faster
+    # each joint within its motor's velocity limit; the largest 30 Hz steps are the human's own (hop push-offs,
+    # toe flicks: ~0.4-0.55 rad), no IK jump beyond them
+    speed = np.abs(np.diff(clip.joint_pos, axis=0)) * clip.fps
+    assert np.all(speed <= VELOCITY_LIMIT * (1 + 1e-9)) and q.largest_joint_step < 0.7, q
     # the pelvis height follows the scaled human's: standing at the start ~0.79 m (the G1's own), never buried
     assert 0.72 < clip.root_pos[0, 2] < 0.82 and clip.root_pos[:, 2].min() > 0.3
+    f = follow_quality(result)
+    assert f.pelvis_sunk < 0.06 and f.pelvis_sunk_frames == 0, f
+    assert f.root_outliers <= f.human_hip_outliers + 2, f
+    assert f.bound_active_fraction < 0.05, f
 
 
 @pytest.mark.slow
@@ -146,7 +153,7 @@ def test_retarget_command_writes_a_motion_clip(tmp_path, shared_data):
     clip = load_motion(out)
     assert clip.fps == 50 and clip.num_frames == 150
     assert clip.meta["skeleton"] == "canonical" and clip.meta["calibrated"]
-    assert clip.meta["max_joint_speed"] == DEFAULT_MAX_JOINT_SPEED
+    assert clip.meta["max_joint_speed"] is None and clip.meta["joint_speed_scale"] == 1.0
     assert main(["retarget", str(tmp_path / "joints.npz"), "--out", str(out), "--max-joint-speed", "2.5"]) == 0
     slow = load_motion(out)
     assert slow.meta["max_joint_speed"] == 2.5 and np.abs(np.diff(slow.joint_pos, axis=0)).max() * 50 <= 2.5 * (1 + 1e-9)
@@ -169,25 +176,31 @@ def _boxing(shared_data):
 
 
 @pytest.mark.slow
-def test_joint_speed_bound_holds_through_the_punches(shared_data):
-    """Boxing 4.8-6.8 s: the human's elbows move up to ~0.9 rad per 30 Hz frame. With the bound every joint stays
-    within it and the robot still reaches the punches (wrist error close to the unbounded one); without it the
-    robot follows the human's speed."""
+def test_joint_speed_bounds_hold_through_the_punches(shared_data):
+    """Boxing 4.8-6.8 s: the human's elbows move up to ~0.9 rad per 30 Hz frame. The per-joint bounds (the motors'
+    velocity limits) let the robot follow at the human's speed and are seldom active; a tighter bound given by
+    the user (a scale of the motor limits, or one speed for every joint) is held, and costs reach."""
     human = _boxing(shared_data)
     cal = calibrate(human.keypoints()[0])
     punches = human[480:680]
-    bounded = retarget(punches, calibration=cal)
-    free = retarget(punches, calibration=cal, config=dataclasses.replace(OFFLINE_CONFIG, max_joint_speed=None))
-    speed = np.abs(np.diff(bounded.clip.joint_pos, axis=0)) * bounded.clip.fps
-    assert speed.max() <= DEFAULT_MAX_JOINT_SPEED * (1 + 1e-9)
-    assert motion_quality(bounded.clip).largest_joint_step < 0.3
-    assert np.abs(np.diff(free.clip.joint_pos, axis=0)).max() * free.clip.fps > 2.0 * DEFAULT_MAX_JOINT_SPEED
+    default = retarget(punches, calibration=cal)
+    speed = np.abs(np.diff(default.clip.joint_pos, axis=0)) * default.clip.fps
+    assert np.all(speed <= VELOCITY_LIMIT * (1 + 1e-9))
+    assert np.all(default.joint_speed_bound == VELOCITY_LIMIT)
+    assert speed.max() > 15.0  # the punches are followed at their speed, not held to a global 8.5 rad/s
+    assert default.bound_active().mean() < 0.05
+    half = retarget(punches, calibration=cal, config=dataclasses.replace(OFFLINE_CONFIG, joint_speed_scale=0.5))
+    half_speed = np.abs(np.diff(half.clip.joint_pos, axis=0)) * half.clip.fps
+    assert np.all(half_speed <= 0.5 * VELOCITY_LIMIT * (1 + 1e-9)) and half.bound_active().mean() > default.bound_active().mean()
     wrists = [f"{s}_wrist_yaw_link" for s in ("left", "right")]
-    err_b, err_f = bounded.end_effector_error(), free.end_effector_error()
+    err_d, err_h = default.end_effector_error(), half.end_effector_error()
     for link in wrists:
-        assert err_b[link]["mean"] < err_f[link]["mean"] + 0.01, (link, err_b[link], err_f[link])
-    # a slower bound is held as well (the configuration reaches the IK)
+        assert err_d[link]["mean"] <= err_h[link]["mean"] + 1e-3, (link, err_d[link], err_h[link])
+    # a slow global bound is held as well (the configuration reaches the IK)
     slow = retarget(punches[:60], calibration=cal, config=dataclasses.replace(OFFLINE_CONFIG, max_joint_speed=3.0))
     assert np.abs(np.diff(slow.clip.joint_pos, axis=0)).max() * slow.clip.fps <= 3.0 * (1 + 1e-9)
+    assert slow.bound_active().mean() > 0.3
     with pytest.raises(ValueError, match="max_joint_speed"):
         StreamingRetargeter(human.joint_names, config=dataclasses.replace(OFFLINE_CONFIG, max_joint_speed=0.0))
+    with pytest.raises(ValueError, match="joint_speed_scale"):
+        StreamingRetargeter(human.joint_names, config=dataclasses.replace(OFFLINE_CONFIG, joint_speed_scale=0.0))
