@@ -225,7 +225,7 @@ class G1IK:
         R_init = None
         if root_step is not None:
             # the free flyer's velocity is in the root's frame: the world step, turned into it
-            R_init = rot.quat_to_matrix(np.asarray(init.root_quat, dtype=np.float64))
+            R_init = _matrix(init.root_quat)
             centre = R_init.T @ np.asarray(root_step[0], dtype=np.float64)
             budget_lo[:3] = centre - root_step[1]
             budget_hi[:3] = centre + root_step[1]
@@ -290,6 +290,16 @@ class G1IK:
             joints = q[self.kin._q_index]
         root_pos, root_quat, joint_pos = self.kin.from_pinocchio_q(q)
         return IKState(root_pos, rot.quat_normalize(root_quat), joint_pos)
+
+
+def _matrix(q: np.ndarray) -> np.ndarray:
+    """The rotation matrix of one w x y z quaternion (plain floats: cheaper than the batched `rotations` form)."""
+    w, x, y, z = (float(v) for v in q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
 
 
 def solve_box_qp(H: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray, max_iter: int = 60) -> np.ndarray:

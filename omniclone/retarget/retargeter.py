@@ -303,15 +303,13 @@ class StreamingRetargeter:
                               guess=self._predict(dt) if cfg.extrapolate else None, root_step=root_step)
 
     def _predict(self, dt: float | None) -> IKState | None:
-        """The last two solutions carried on at their velocity for `dt`: where this frame's IK starts."""
+        """The last two solutions' root position and joints carried on at their velocity for `dt` (the root's
+        orientation kept): where this frame's IK starts."""
         prev, before, prev_dt = self._state, self._state_before, self._last_dt
         if before is None or not dt or not prev_dt:
             return None
         r = dt / prev_dt
-        turn = rot.quat_mul(prev.root_quat, rot.quat_conj(before.root_quat))  # the root's last rotation, world frame
-        turn = turn if turn[0] >= 0 else -turn
-        turn = rot.quat_normalize(np.concatenate([turn[:1], r * turn[1:]]))  # the same rotation rate (small angles)
-        return IKState(prev.root_pos + r * (prev.root_pos - before.root_pos), rot.quat_mul(turn, prev.root_quat),
+        return IKState(prev.root_pos + r * (prev.root_pos - before.root_pos), prev.root_quat,
                        prev.joint_pos + r * (prev.joint_pos - before.joint_pos))
 
     def _on_floor(self, state: IKState, targets: Targets) -> tuple[IKState, np.ndarray, np.ndarray]:
