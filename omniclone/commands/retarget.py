@@ -24,8 +24,8 @@ def register(subparsers) -> None:
     parser.add_argument("--calibration-frame", type=int, default=0, help="frame of the input the operator stands in for calibration (default 0)")
     parser.add_argument("--no-calibration", action="store_true", help="use human metres unscaled (for comparison only)")
     parser.add_argument("--max-joint-speed", type=_speed, metavar="RAD_PER_S",
-                        help="fastest any joint may move (rad/s); faster human motion is followed at this speed and caught up "
-                        "afterwards; 'none' leaves only the motors' own limits (default: RetargetConfig.max_joint_speed, printed at the start)")
+                        help="fastest any joint may move (rad/s), below the motors' own limits; faster human motion is followed "
+                        "at this speed and caught up afterwards (default 'none': each joint bounded by its motor's velocity limit)")
     parser.add_argument("--render", metavar="OUT.mp4", help="also render the retargeted clip to a video")
     parser.set_defaults(handler=_retarget)
 
@@ -61,7 +61,7 @@ def _retarget(args: argparse.Namespace) -> int:
     from omniclone.cli import CommandError
     from omniclone.motion import MotionFormatError, save_motion
     from omniclone.motion.validate import MotionWarning
-    from omniclone.retarget import OFFLINE_CONFIG, RetargetInputError, load_human_motion, motion_quality, retarget
+    from omniclone.retarget import OFFLINE_CONFIG, RetargetInputError, follow_quality, load_human_motion, motion_quality, retarget
 
     if not args.fps > 0:
         raise CommandError(f"--fps must be positive, got {args.fps}")
@@ -79,7 +79,8 @@ def _retarget(args: argparse.Namespace) -> int:
     print(f"{args.input}: {human.skeleton.name} skeleton, {human.num_frames} frames at {human.fps:g} fps, "
           f"units {human.meta.get('units')}, operator about {human.standing_height(args.calibration_frame if args.calibration_frame < human.num_frames else 0):.2f} m")
     speed = config.max_joint_speed
-    print(f"joint speed bound: {'motor limits only' if speed is None else f'{speed:g} rad/s'}")
+    print(f"joint speed bounds: the motors' velocity limits{'' if config.joint_speed_scale == 1 else f' x {config.joint_speed_scale:g}'}"
+          f"{'' if speed is None else f', at most {speed:g} rad/s'}")
     bar = tqdm(unit="frame", desc="retarget")
 
     def progress(done: int, total: int) -> None:
@@ -105,6 +106,10 @@ def _retarget(args: argparse.Namespace) -> int:
     print(f"  lowest foot point {q.lowest_foot_point * 100:+.1f} cm, stance foot speed {q.stance_foot_speed:.3f} m/s, "
           f"largest joint step at 30 Hz {q.largest_joint_step:.2f} rad ({q.largest_step_joint}), joints outside limits {q.joints_outside_limits}")
     print(f"  mean distance to the scaled human (mm): {ee}")
+    f = follow_quality(result)
+    print(f"  pelvis height error to the scaled human {f.pelvis_height_error * 100:.1f} cm (deepest below it with both feet down "
+          f"{f.pelvis_sunk * 100:.1f} cm), root steps faster than {f.outlier_speed:g} m/s: {f.root_outliers} (the human's hips: "
+          f"{f.human_hip_outliers}), frames with a joint at its speed bound {f.bound_active_fraction * 100:.1f} %")
     if args.render:
         from omniclone.sim.playback import render_clip
 
