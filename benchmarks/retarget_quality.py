@@ -1,11 +1,14 @@
 """Quality of retargeted motions on every BVH available, per clip, and the subject-agnostic measurement.
 
-Goals (retargeting issue), per clip: lowest foot point never more than 1 cm below the floor; mean
-horizontal speed of stance sole points < 0.05 m/s (stance: a sole sphere within 1 cm of the floor);
-largest joint change between consecutive 30 Hz frames < 0.3 rad; no joint outside its limits.
-Clips: ../shared/data/bvh/*.bvh, plus Debian assimp-testmodels' BVH files when installed. Each clip is
-retargeted with the default joint speed bound and again without it (motor limits only), to show what
-the bound does where the human moves faster than it.
+Goals, per clip (retargeting issue): lowest foot point never more than 1 cm below the floor; mean horizontal
+speed of stance sole points < 0.05 m/s (stance: a sole sphere within 1 cm of the floor); no joint outside its
+limits. Fast, varied mocap (issue: no phantom squats, no root jumps, no long joint lag): the robot pelvis never
+more than 0.15 m below the scaled human's while both human feet are down; root steps faster than 2 m/s between
+30 Hz frames no more than the human hips' own plus 2; some joint at its speed bound in < 5 % of the frames.
+Clips: ../shared/data/bvh/*.bvh, Debian assimp-testmodels' BVH files when installed, the synthetic fast motions
+on the LAFAN1 rig (tests/retarget/synthetic_lafan1.py), and real LAFAN1 BVH files from the folder named by
+OMNICLONE_LAFAN1_BVH when set (not redistributable: never committed). Each clip is retargeted with the default
+per-joint speed bounds (the motors' velocity limits) and again with the former global 8.5 rad/s bound.
 """
 
 import os
@@ -25,8 +28,11 @@ import numpy as np  # noqa: E402
 from _report import shared_data, verdict, write_section  # noqa: E402
 from omniclone.demo.config import ASSIMP_BVH_DIR  # noqa: E402
 from omniclone.embodiment import TRACKED_BODY_INDICES  # noqa: E402
-from omniclone.retarget import OFFLINE_CONFIG, load_human_motion, motion_quality, retarget  # noqa: E402
+from omniclone.retarget import OFFLINE_CONFIG, follow_quality, load_human_motion, motion_quality, retarget  # noqa: E402
 from omniclone.retarget.skeleton import KP  # noqa: E402
+
+TESTS = Path(__file__).resolve().parents[1] / "tests" / "retarget"
+FORMER_BOUND = 8.5  # rad/s, the global joint speed bound before per-joint bounds
 
 def bvh_files() -> list[Path]:
     files = []
@@ -36,7 +42,24 @@ def bvh_files() -> list[Path]:
     if ASSIMP_BVH_DIR.is_dir():
         known = {f.name for f in files}
         files += [f for f in sorted(ASSIMP_BVH_DIR.rglob("*.bvh")) if f.name not in known]
+    lafan = os.environ.get("OMNICLONE_LAFAN1_BVH")
+    if lafan:
+        files += sorted(Path(lafan).glob("*.bvh"))
     return files
+
+
+def motions() -> list[tuple[str, object]]:
+    """(label, HumanMotion) of every BVH file, then the synthetic LAFAN1-rig fast motions."""
+    out = []
+    for path in bvh_files():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out.append((path.name, load_human_motion(path)))
+    sys.path.insert(0, str(TESTS))
+    from synthetic_lafan1 import CASES, synthetic_motion
+
+    out += [(f"synthetic {name}", synthetic_motion(name)) for name in CASES]
+    return out
 
 
 def human_largest_elbow_step(human, fps=30.0) -> float:
@@ -52,7 +75,7 @@ def human_largest_elbow_step(human, fps=30.0) -> float:
 
 
 def subject_agnostic(path: Path) -> tuple[tuple[float, float], tuple[float, float]]:
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "retarget"))
+    sys.path.insert(0, str(TESTS))
     from operators import operator  # the tests' builder of operators of other sizes
 
     from omniclone.retarget.bvh import Bvh, read_bvh
@@ -75,90 +98,93 @@ def wrist_and_ankle_error(result) -> tuple[float, float]:
     return wrist, ankle
 
 
-def share_at_bound(clip, bound: float) -> float:
-    """Share of 50 Hz frame steps in which some joint moves at the speed bound."""
-    speed = np.abs(np.diff(clip.joint_pos, axis=0)) * clip.fps
-    return float(np.mean((speed >= bound * (1 - 1e-6)).any(axis=1)))
-
-
 def main() -> None:
-    files = bvh_files()
-    if not files:
-        print("no BVH files (../shared/data absent, assimp-testmodels not installed); skipping")
-        sys.exit(0)
-    bound = OFFLINE_CONFIG.max_joint_speed
-    unbounded = dataclasses.replace(OFFLINE_CONFIG, max_joint_speed=None)
+    clips = motions()
+    if not bvh_files():
+        print("no BVH files (../shared/data absent, assimp-testmodels not installed): synthetic clips only")
+    former = dataclasses.replace(OFFLINE_CONFIG, max_joint_speed=FORMER_BOUND)
     rows = []
-    for path in files:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            human = load_human_motion(path)
-        t = time.perf_counter()
+    for name, human in clips:
+        t = time.thread_time()
         result = retarget(human, fps=50.0)
-        elapsed = time.perf_counter() - t
-        free = retarget(human, fps=50.0, config=unbounded)
-        q, q_free = motion_quality(result.clip), motion_quality(free.clip)
+        elapsed = time.thread_time() - t
+        old = retarget(human, fps=50.0, config=former)
+        q, q_old = motion_quality(result.clip), motion_quality(old.clip)
+        f, f_old = follow_quality(result), follow_quality(old)
         wrist, ankle = wrist_and_ankle_error(result)
-        wrist_free, _ = wrist_and_ankle_error(free)
+        wrist_old, _ = wrist_and_ankle_error(old)
         human_step = human_largest_elbow_step(human[human.leading_reference_frames():])
-        at_bound = share_at_bound(result.clip, bound)
-        rows.append((path.name, human, result, q, q_free, wrist, ankle, wrist_free, human_step, at_bound, elapsed))
-        print(f"{path.name}: {human.skeleton.name}, {result.clip.num_frames} frames ({elapsed:.1f} s); lowest foot {q.lowest_foot_point * 100:+.2f} cm, "
-              f"stance speed {q.stance_foot_speed:.3f} m/s, largest 30 Hz step {q.largest_joint_step:.3f} rad ({q.largest_step_joint}; "
-              f"without the bound {q_free.largest_joint_step:.3f} rad, {q_free.largest_step_joint}; human elbow {human_step:.2f}), "
-              f"outside limits {q.joints_outside_limits}; wrist err {wrist * 1000:.1f} mm (without the bound {wrist_free * 1000:.1f}), "
-              f"ankle {ankle * 1000:.1f} mm; {at_bound * 100:.1f} % of steps at the bound")
-    cal, uncal = subject_agnostic(files[0])
-    print(f"subject-agnostic ({files[0].name}, 10 s): calibrated mean {cal[0] * 100:.2f} cm max {cal[1] * 100:.2f} cm; "
-          f"uncalibrated mean {uncal[0] * 100:.1f} cm max {uncal[1] * 100:.1f} cm")
+        fps = result.clip.num_frames / elapsed
+        rows.append((name, human, result, q, q_old, f, f_old, wrist, ankle, wrist_old, human_step, fps))
+        print(f"{name}: {human.skeleton.name}, {result.clip.num_frames} frames ({fps:.0f} frames/s CPU); lowest foot {q.lowest_foot_point * 100:+.2f} cm, "
+              f"stance speed {q.stance_foot_speed:.3f} m/s, largest 30 Hz step {q.largest_joint_step:.3f} rad ({q.largest_step_joint}; human elbow "
+              f"{human_step:.2f}), outside limits {q.joints_outside_limits}; wrist err {wrist * 1000:.1f} mm, ankle {ankle * 1000:.1f} mm; "
+              f"root steps > 2 m/s {f.root_outliers} (human hips {f.human_hip_outliers}), pelvis below the scaled human's {f.pelvis_sunk * 100:.1f} cm "
+              f"(mean height error {f.pelvis_height_error * 100:.1f} cm), bound active {f.bound_active_fraction * 100:.1f} % "
+              f"(former 8.5 rad/s bound: {f_old.bound_active_fraction * 100:.1f} %); root path {f.root_path:.1f} m, human hips {f.human_hip_path:.1f} m")
+    first = bvh_files()[0] if bvh_files() else None
+    agnostic = subject_agnostic(first) if first is not None else None
+    if agnostic is not None:
+        cal, uncal = agnostic
+        print(f"subject-agnostic ({first.name}, 10 s): calibrated mean {cal[0] * 100:.2f} cm max {cal[1] * 100:.2f} cm; "
+              f"uncalibrated mean {uncal[0] * 100:.1f} cm max {uncal[1] * 100:.1f} cm")
     table = [
-        "| clip | rig | frames (50 Hz) | lowest foot point (goal > -1 cm) | stance sole speed (goal < 0.05 m/s) | largest joint step at 30 Hz (goal < 0.3 rad) | joint-frames outside limits (goal 0) | wrist / ankle mean error to the scaled human |",
-        "|---|---|---:|---:|---:|---:|---:|---:|",
+        "| clip | rig | frames (50 Hz) | lowest foot point (goal > -1 cm) | stance sole speed (goal < 0.05 m/s) | largest joint step at 30 Hz | human's largest elbow step at 30 Hz | joint-frames outside limits (goal 0) | wrist / ankle mean error to the scaled human | offline frames/s (CPU) |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    bound_table = [
-        f"| clip | largest 30 Hz step with the {bound:g} rad/s bound | without it (motor limits only) | human's own largest elbow step at 30 Hz | 50 Hz steps with a joint at the bound | wrist mean error with / without the bound |",
-        "|---|---:|---:|---:|---:|---:|",
+    follow = [
+        "| clip | root steps > 2 m/s at 30 Hz: robot / human hips (goal <= human + 2) | largest root step (30 Hz) | deepest pelvis below the scaled human's, both feet down (goal < 15 cm) | mean pelvis height error | frames with a joint at its bound (goal < 5 %) | the same with the former 8.5 rad/s bound | wrist error, former bound | root path / human hip path |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    for name, human, result, q, q_free, wrist, ankle, wrist_free, human_step, at_bound, _ in rows:
+    for name, human, result, q, q_old, f, f_old, wrist, ankle, wrist_old, human_step, fps in rows:
         table.append(
             f"| {name} | {human.skeleton.name} | {result.clip.num_frames} | {q.lowest_foot_point * 100:+.2f} cm {verdict(q.lowest_foot_point, -0.01)} "
             f"| {q.stance_foot_speed:.3f} m/s {verdict(q.stance_foot_speed, 0.05, higher_is_better=False)} "
-            f"| {q.largest_joint_step:.2f} rad ({q.largest_step_joint}) {verdict(q.largest_joint_step, 0.3, higher_is_better=False)} "
-            f"| {q.joints_outside_limits} {verdict(-q.joints_outside_limits, 0)} | {wrist * 1000:.0f} / {ankle * 1000:.0f} mm |"
+            f"| {q.largest_joint_step:.2f} rad ({q.largest_step_joint}) | {human_step:.2f} rad "
+            f"| {q.joints_outside_limits} {verdict(-q.joints_outside_limits, 0)} | {wrist * 1000:.0f} / {ankle * 1000:.0f} mm | {fps:,.0f} |"
         )
-        bound_table.append(
-            f"| {name} | {q.largest_joint_step:.2f} rad ({q.largest_step_joint}) | {q_free.largest_joint_step:.2f} rad ({q_free.largest_step_joint}) "
-            f"| {human_step:.2f} rad | {at_bound * 100:.1f} % | {wrist * 1000:.0f} / {wrist_free * 1000:.0f} mm |"
+        follow.append(
+            f"| {name} | {f.root_outliers} / {f.human_hip_outliers} {verdict(f.human_hip_outliers + 2 - f.root_outliers, 0)} "
+            f"| {f.largest_root_step * 100:.1f} cm | {max(f.pelvis_sunk, 0.0) * 100:.1f} cm {verdict(f.pelvis_sunk, 0.15, higher_is_better=False)} "
+            f"| {f.pelvis_height_error * 100:.1f} cm | {f.bound_active_fraction * 100:.1f} % {verdict(f.bound_active_fraction, 0.05, higher_is_better=False)} "
+            f"| {f_old.bound_active_fraction * 100:.1f} % | {wrist_old * 1000:.0f} mm | {f.root_path:.1f} / {f.human_hip_path:.1f} m |"
         )
-    body = "\n".join(
-        [
-            "Offline `retarget` (6 IK iterations per frame, default `RetargetConfig`) of every BVH available, whole clips, 50 Hz "
-            "output; a leading T-pose reference frame (CMU) calibrates but is left out. Stance: a sole sphere within 1 cm of the "
-            "floor, judged on the robot motion alone; its horizontal speed is the sliding figure.",
+    body = [
+        f"Offline `retarget` ({OFFLINE_CONFIG.iterations} extrapolated IK iterations per frame, default `RetargetConfig`) of every clip "
+        "available, whole clips, 50 Hz output; a leading T-pose reference frame (CMU) calibrates but is left out. Stance: a sole "
+        "sphere within 1 cm of the floor, judged on the robot motion alone; its horizontal speed is the sliding figure. "
+        "'synthetic' clips are the fast motions of `tests/retarget/synthetic_lafan1.py` on the LAFAN1 rig (30 fps, cm, y up); "
+        "real LAFAN1 files are included when OMNICLONE_LAFAN1_BVH names a folder of them (none on this machine). The machine "
+        "is shared with other agents' work: frames/s are CPU time of one thread, under that load.",
+        "",
+        *table,
+        "",
+        "Following the human (`follow_quality`): root steps between 30 Hz frames faster than 2 m/s, against the human's own "
+        "mid-hip (unscaled); the robot pelvis against the scaled human's (`targets['pelvis']`) in frames where both human feet "
+        "are down (contact weight > 0.5); the share of frames in which some joint moves at its speed bound (default: each "
+        "joint's motor velocity limit, 20-37 rad/s), and the same with the former global 8.5 rad/s bound.",
+        "",
+        *follow,
+        "",
+        "The root travels less than the human's hips by design: the scaled human's root travel and height changes are "
+        "multiplied by the leg-length ratio (G1 legs / human legs, ~0.7 for an adult), so strides fit the robot's legs and "
+        "planted feet do not slide. Largest joint steps are the human's own speed (hop push-offs in 01_01, toe-marker flicks "
+        "in 01_03, punches in Boxing_Toes): per-joint bounds at the motors' limits no longer hold them to 0.28 rad per 30 Hz frame.",
+    ]
+    if agnostic is not None:
+        body += [
             "",
-            *table,
-            "",
-            f"Joint speed bound (`RetargetConfig.max_joint_speed`, `--max-joint-speed`; {bound:g} rad/s = {bound / 30:.2f} rad per "
-            "30 Hz frame): the same clips retargeted without it show where the human is faster than the robot should be.",
-            "",
-            *bound_table,
-            "",
-            "Without the bound the largest steps are the human's own speed: hop push-offs in 01_01 "
-            "(the human's ankle flexes up to 0.46 rad per 30 Hz frame there), toe-marker flicks in 01_03 (the toe key point turns "
-            "~40 degrees in 40 ms and back while the foot is in the air), punches in Boxing_Toes (elbows up to 0.9 rad per 30 Hz "
-            "frame). Foot targets pass through touch-down and lift-off continuously: a planted foot rolls on its toe or heel with "
-            "the human's beyond a 0.15 rad flat band, holds its heading, and once lifted turns back to the human's at most "
-            "2.5 rad/s faster than the human turns. "
-            "For scale, the issue's figures for the best-known open retargeter on LAFAN1: a foot 6 cm below the floor, stance feet "
-            "sliding at 0.15-0.19 m/s, a 1.96 rad shoulder jump.",
-            "",
-            f"Subject-agnostic scaling ({files[0].name}, first 10 s; the same joint rotations performed by operators of 1.47 m with "
+            f"Subject-agnostic scaling ({first.name}, first 10 s; the same joint rotations performed by operators of 1.47 m with "
             "legs 0.96x and 1.94 m with legs 1.04x as long relative to the body, standing at the same spot): tracked-body positions of the "
             f"two robot motions differ by **{cal[0] * 100:.2f} cm mean, {cal[1] * 100:.2f} cm max** with calibration (bound: < 1 cm mean, "
             f"< 2 cm max), and by **{uncal[0] * 100:.1f} cm mean, {uncal[1] * 100:.1f} cm max** without it (human metres used unscaled).",
         ]
-    )
-    write_section("retarget_quality", "Retargeting quality per BVH clip (retargeting issue)", body)
+    body += [
+        "",
+        "GMR (YanjieZe/GMR, the issue's anchor retargeter) is not compared here: it is not on PyPI, and this machine reaches "
+        "package registries only, so it cannot be installed.",
+    ]
+    write_section("retarget_quality", "Retargeting quality per clip (retargeting issues)", "\n".join(body))
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
-"""Streaming retargeting speed on one core: frames/s and per-frame latency (p50, p99), warm-started IK.
+"""Streaming retargeting speed on one core: frames/s and per-frame latency (p50, p99), warm-started IK; and offline.
 
-Goals (retargeting issue): >= 500 frames/s; p99 latency <= 2 ms. Input: CMU 01_01 (../shared/data/bvh),
-pushed frame by frame at 50 Hz as a live body tracker would deliver it, after the calibration frame.
+Goals (retargeting issues): >= 500 frames/s; p99 latency <= 2 ms; offline retargeting at least as fast as streaming
+and >= 500 frames/s. Input: CMU 01_01 (../shared/data/bvh), pushed frame by frame at 50 Hz as a live body tracker
+would deliver it, after the calibration frame; offline: `retarget` of the same clip, whole.
 
 The machine this runs on is shared: other processes take the core away (wall clock) and slow the
 thread down while it runs (caches, a hyperthread sibling: CPU time too). So the process is pinned
@@ -24,7 +25,7 @@ import warnings  # noqa: E402
 import numpy as np  # noqa: E402
 
 from _report import shared_data, verdict, write_section  # noqa: E402
-from omniclone.retarget import StreamingRetargeter, load_human_motion  # noqa: E402
+from omniclone.retarget import OFFLINE_CONFIG, StreamingRetargeter, load_human_motion, retarget  # noqa: E402
 
 FPS_GOAL = 500.0
 P99_GOAL_MS = 2.0
@@ -42,6 +43,13 @@ def one_run(human) -> tuple[np.ndarray, np.ndarray]:
         live.push(human.positions[i], i / 50.0)
         cpu[i - 1], wall[i - 1] = time.thread_time() - c, time.perf_counter() - t
     return cpu, wall
+
+
+def offline_fps(human) -> float:
+    """Frames/s (CPU time of this thread) of one offline `retarget` of the clip."""
+    start = time.thread_time()
+    clip = retarget(human, fps=50.0).clip
+    return clip.num_frames / (time.thread_time() - start)
 
 
 def quietest_cpu(human) -> int:
@@ -70,12 +78,14 @@ def main() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         human = load_human_motion(data / "bvh" / "01_01.bvh")
+    whole = human
     human = human[human.leading_reference_frames():].resample(50.0)
     cpu_id = quietest_cpu(human)
     os.sched_setaffinity(0, {cpu_id})  # one core: no migrations, no second core to borrow
     load_before = os.getloadavg()[0]
     one_run(human)  # warm-up: imports, caches, the IK's task layout
     runs = [one_run(human) for _ in range(RUNS)]
+    offline = [offline_fps(whole) for _ in range(3)]
     load = max(load_before, os.getloadavg()[0])
     cpu = np.array([c for c, _ in runs])
     wall = np.array([w for _, w in runs])
@@ -93,6 +103,7 @@ def main() -> None:
     for name, f in views.items():
         print(f"{name}: {f['fps']:.0f} frames/s, p50 {f['p50']:.3f} ms, p99 {f['p99']:.3f} ms, max {f['max']:.3f} ms")
     print(f"{n} frames x {RUNS} runs on CPU {cpu_id}; load average {load:.1f} on {os.cpu_count()} cores")
+    print(f"offline retarget: best {max(offline):.0f} frames/s, median {float(np.median(offline)):.0f} (CPU time, 3 runs)")
     rows = [
         "| view | frames/s (goal >= 500) | p50 | p99 (goal <= 2 ms) | max |",
         "|---|---:|---:|---:|---:|",
@@ -103,7 +114,8 @@ def main() -> None:
     body = "\n".join(
         [
             f"Input: CMU 01_01.bvh (31-joint rig), {n} frames at 50 Hz pushed one by one into `StreamingRetargeter` with its "
-            "defaults (2 IK iterations per frame, warm started, joint limits and the 8.5 rad/s joint speed bound, foot contact, "
+            "defaults (2 IK iterations per frame, warm started from the last two solutions extrapolated, joint limits and the "
+            "per-joint speed bounds, foot contact, "
             "floor correction, ReferenceFrame with body poses and velocities); one thread, the process pinned to one CPU (the one "
             f"that ran a short trial stretch fastest), {RUNS} identical runs after a warm-up. Load average during the runs: {load:.1f} on {os.cpu_count()} cores (the "
             "machine is shared).",
@@ -116,6 +128,11 @@ def main() -> None:
             "undisturbed core, frame by frame (its p99 still holds the frames that are costly in themselves, e.g. where joint "
             "limits or the speed bound make the IK's QP take more passes). On a machine to itself the single-run figures "
             "approach that line.",
+            "",
+            f"Offline `retarget` of the whole clip ({OFFLINE_CONFIG.iterations} IK iterations per frame; no per-frame body "
+            "poses or velocities, the floor shift of all frames from one batched forward kinematics), same CPU, 3 runs: "
+            f"**{max(offline):,.0f} frames/s** best {verdict(max(offline), FPS_GOAL)}, {float(np.median(offline)):,.0f} median "
+            f"(streaming, best run: {views['best run, CPU time']['fps']:,.0f}).",
             "",
             "For scale (the issue's figures for the best-known open retargeter on this machine, LAFAN1-skeleton BVH): "
             "47-61 frames/s on one core, p99 36-49 ms per frame.",
