@@ -73,3 +73,38 @@ def test_velocity_limits_bound_each_step(rng):
 def test_unknown_frame_is_a_clear_error():
     with pytest.raises(KeyError, match="no frame 'left_hand'"):
         G1IK().solve([FrameTask("left_hand", np.zeros(3))], IKState())
+
+
+def test_a_task_restricted_to_joints_cannot_move_the_root_or_other_joints():
+    """A wrist target 0.5 m above the shoulder, out of the arm's reach: restricted to the left arm's joints it moves
+    them only; unrestricted, the IK also moves the root and the other joints towards it."""
+    from omniclone.embodiment.g1 import JOINT_NAMES
+
+    ik = G1IK()
+    arm = tuple(i for i, n in enumerate(JOINT_NAMES) if n.startswith("left_") and ("shoulder" in n or "elbow" in n or "wrist" in n))
+    init = IKState()
+    pos, _ = g1_kinematics().fk(init.root_pos, init.root_quat, init.joint_pos)
+    goal = pos[BODY_NAMES.index("left_shoulder_roll_link")] + np.array([0.0, 0.0, 0.9])
+    held = FrameTask("pelvis", init.root_pos, init.root_quat, 0.1, 0.1)
+    free = ik.solve([held, FrameTask("left_wrist_yaw_link", goal, None, 5.0, 0.0)], init, iterations=10)
+    kept = ik.solve([held, FrameTask("left_wrist_yaw_link", goal, None, 5.0, 0.0, joints=arm)], init, iterations=10)
+    others = np.setdiff1d(np.arange(29), arm)
+    np.testing.assert_allclose(kept.root_pos, init.root_pos, atol=1e-9)
+    np.testing.assert_allclose(kept.joint_pos[others], init.joint_pos[others], atol=1e-9)
+    assert np.abs(kept.joint_pos[list(arm)] - init.joint_pos[list(arm)]).max() > 0.5
+    assert np.linalg.norm(free.root_pos - init.root_pos) > 0.005 and np.abs(free.joint_pos[others] - init.joint_pos[others]).max() > 0.05
+
+
+def test_guess_and_root_step_stay_within_the_bounds_counted_from_init():
+    ik = G1IK()
+    init = IKState()
+    pos, quat = g1_kinematics().fk(init.root_pos, init.root_quat, init.joint_pos)
+    tasks = [FrameTask("pelvis", init.root_pos + np.array([0.3, 0.0, 0.0]), init.root_quat, 1.0, 1.0)]
+    tasks += [FrameTask(f, pos[BODY_NAMES.index(f)], quat[BODY_NAMES.index(f)], 1.0, 1.0) for f in ("left_wrist_yaw_link", "right_wrist_yaw_link")]
+    dt = 0.02
+    guess = IKState(init.root_pos + np.array([0.5, 0.0, 0.0]), init.root_quat, init.joint_pos + 1.0)
+    out = ik.solve(tasks, init, dt=dt, iterations=4, guess=guess, root_step=(np.zeros(3), 0.01))
+    assert np.all(np.abs(out.joint_pos - init.joint_pos) <= VELOCITY_LIMIT * dt * (1 + 1e-9))
+    # the pelvis target 0.3 m away, the root about 1 cm per frame (the bound is on the free flyer's velocity, in its
+    # rotating frame: the world step differs by what the 4 iterations turn it)
+    assert np.abs(out.root_pos - init.root_pos).max() < 0.015
