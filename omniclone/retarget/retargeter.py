@@ -31,9 +31,11 @@ _FEET_IDX = np.array([BODY_INDEX[f] for f in FEET])
 _ROOT = BODY_INDEX[ROOT_BODY]
 _BODIES = list(BODY_NAMES)
 # What each limb target may move. The shoulders follow the trunk (the waist); an elbow or a wrist the waist and
-# its own arm's joints; a knee only its own leg's. The root answers to the pelvis target and to the
-# feet alone, so a hand or a knee the limb cannot reach this frame (a joint at its speed bound,
-# a human reach longer than the G1's) is not chased by squatting or shifting the pelvis.
+# its own arm's joints; a knee only its own leg's. The root answers to the pelvis target and to the feet
+# alone, so a hand or a knee the limb cannot reach this frame (a joint at its speed bound, a human reach
+# longer than the G1's) is not chased by squatting or shifting the pelvis: the phantom squats of fast arm
+# motion came from the hand targets (weights 1.6 a side against the pelvis's 2, each error clamped to 0.15 m)
+# outvoting the pelvis height.
 _LEG = {side: tuple(i for i, n in enumerate(JOINT_NAMES) if n.startswith(f"{side}_") and any(p in n for p in ("hip", "knee", "ankle")))
         for side in ("left", "right")}
 _WAIST = tuple(i for i, n in enumerate(JOINT_NAMES) if n.startswith("waist_"))
@@ -274,9 +276,8 @@ class StreamingRetargeter:
             FrameTask("pelvis", pos["pelvis"], ori["pelvis"], w.pelvis_position, w.pelvis_orientation),
             FrameTask("torso_link", None, ori["torso_link"], 0.0, w.torso_orientation),
         ]
-        for f, (foot, side) in enumerate(zip(FEET, ("left", "right"))):
+        for f, foot in enumerate(FEET):
             c = float(t.contact[f])
-            # a lifted foot moves its own leg; only a planted one holds the body (root and other leg) over it
             tasks.append(FrameTask(foot, pos[foot], ori[foot], w.ankle + c * (w.ankle_planted - w.ankle),
                                    w.foot_orientation + c * (w.foot_orientation_planted - w.foot_orientation)))
         for side in ("left", "right"):
