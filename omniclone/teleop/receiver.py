@@ -2,8 +2,10 @@
 
 Every datagram is counted under exactly one outcome — accepted, or refused for its source
 address, a wire reason (size, magic, version, kind, flags, bad_tag, unauthenticated, nonfinite,
-range) or its sequence (duplicate, out_of_order, old_session) — so the counters always add up
-to what arrived. Accepted frames get velocities and body poses filled in where the sender left
+range), its timestamps (timestamp) or its sequence (duplicate, out_of_order, old_session, jump,
+busy) — so the counters always add up to what arrived. The tag is checked before anything else
+is looked at, and a refused datagram changes no state but the counters (`sequence.py` says why
+no single datagram can lock out a later honest sender). Accepted frames get velocities and body poses filled in where the sender left
 them out, and go into the `FrameBuffer`.
 """
 
@@ -19,7 +21,7 @@ from dataclasses import dataclass, field
 from omniclone.teleop import sequence as seq
 from omniclone.teleop.address import DEFAULT_PORT, LOOPBACK_HOST, family_of, format_endpoint, is_loopback
 from omniclone.teleop.buffer import FrameBuffer, FrameStamps
-from omniclone.teleop.clock import ClockMap, monotonic_ns, realtime_to_monotonic_ns
+from omniclone.teleop.clock import ClockMap, clock_domain_id, monotonic_ns, realtime_to_monotonic_ns
 from omniclone.teleop.rate import set_realtime_priority
 from omniclone.embodiment.frame_kinematics import FrameKinematics
 from omniclone.teleop.reference import estimate_velocities
@@ -31,7 +33,9 @@ _SCM_TIMESTAMPNS = 35
 _TIMESPEC = struct.Struct("@qq")
 RECEIVE_BYTES = 65535  # read whole datagrams, so oversized ones are seen at their real size
 
-SEQUENCE_OUTCOMES: tuple[str, ...] = (seq.DUPLICATE, seq.OUT_OF_ORDER, seq.OLD_SESSION)
+TIMESTAMP = "timestamp"  # capture stamp implausibly far from its arrival (same clock) or from the session's clock mapping
+SEQUENCE_OUTCOMES: tuple[str, ...] = seq.OUTCOMES + (TIMESTAMP,)
+MAX_STAMP_SKEW_S: float = 10.0  # how far a capture stamp may sit from where its arrival puts it
 
 
 @dataclass
@@ -46,6 +50,7 @@ class ReceiverConfig:
     estimate_velocities: bool = True  # difference consecutive frames sent without velocities
     receive_buffer_bytes: int = 1 << 20
     realtime_priority: int | None = None  # SCHED_FIFO priority for the receiving thread, where permitted
+    sequence_policy: seq.SequencePolicy = field(default_factory=seq.SequencePolicy)  # jump bounds, session takeover
 
     def resolved_require_auth(self) -> bool:
         if self.require_auth is not None:
@@ -103,7 +108,7 @@ class Receiver:
         self.kinematics = kinematics if kinematics is not None or not config.fill_bodies else FrameKinematics()
         self.counters = ReceiverCounters()
         self.clock = ClockMap()
-        self.sequences = seq.SequenceFilter()
+        self.sequences = seq.SequenceFilter(policy=config.sequence_policy)
         self.last_accepted_ns: int | None = None
         self.last_error: str = ""
         self._previous = None
@@ -210,9 +215,15 @@ class Receiver:
             return exc.reason
         meta = packet.meta
         new_session = meta.session != self.sequences.session
-        verdict = self.sequences.check(meta.session, meta.sequence)
+        if not self._plausible_stamps(meta, arrival_ns, new_session):
+            c.sequence[TIMESTAMP] += 1
+            self.last_error = f"from {host}: capture stamp {meta.t_capture_ns} ns is more than {MAX_STAMP_SKEW_S:g} s from its arrival"
+            return TIMESTAMP
+        verdict = self.sequences.check(meta.session, meta.sequence, arrival_ns)
         if verdict != seq.ACCEPT:
             c.sequence[verdict] += 1
+            if verdict in (seq.JUMP, seq.BUSY):
+                self.last_error = f"from {host}: session {meta.session:08x} sequence {meta.sequence}: {verdict}"
             return verdict
         if new_session:
             c.sessions += 1
@@ -240,3 +251,12 @@ class Receiver:
         c.accepted += 1
         self.last_accepted_ns = arrival_ns
         return seq.ACCEPT
+
+    def _plausible_stamps(self, meta, arrival_ns: int, new_session: bool) -> bool:
+        """On this machine's clock, capture must be near arrival; from another machine, near the session's mapping."""
+        skew = MAX_STAMP_SKEW_S * 1e9
+        if meta.clock_id == clock_domain_id():
+            return abs(arrival_ns - meta.t_capture_ns) <= skew
+        if new_session or not self.clock.ready:
+            return True  # a new session's clock is unknown until its first frame
+        return abs(arrival_ns - meta.t_capture_ns - self.clock.offset_ns) <= skew

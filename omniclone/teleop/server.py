@@ -239,7 +239,8 @@ class TeleopServer:
         approx = "" if self.stats.exact_clock else "~"
         return (
             f"teleop {t:6.1f}s {mode:9s} | rx {c.datagrams} ok {c.accepted} dup {seqs.get('duplicate', 0)} "
-            f"ooo {seqs.get('out_of_order', 0) + seqs.get('old_session', 0)} bad {sum(c.wire.values())} addr {c.address} | "
+            f"ooo {seqs.get('out_of_order', 0) + seqs.get('old_session', 0)} bad {sum(c.wire.values())} addr {c.address} "
+            f"refused {seqs.get('jump', 0) + seqs.get('busy', 0) + seqs.get('timestamp', 0)} | "
             f"fifo {len(self.buffer)} hold {b.held} skip {b.skipped} | e2e {approx}{s['end_to_end_p50_ms']:.1f}/{s['end_to_end_p99_ms']:.1f} ms "
             f"overhead {s['overhead_p50_ms']:.2f}/{s['overhead_p99_ms']:.2f} ms | late p99 {s['lateness_p99_ms']:.2f} ms "
             f"overruns {self.clock.overruns if self.clock else 0}"

@@ -215,7 +215,8 @@ def decode(data: bytes, *, key: bytes | None = None, require_auth: bool = False)
         raise WireError("unauthenticated", "packet carries no authentication tag and this receiver requires one")
     if require_auth and not authenticated:
         raise WireError("unauthenticated", "receiver requires authentication but has no key to check it")
-    values = np.frombuffer(data, dtype="<f4", count=payload_floats(flags, hand_dof), offset=HEADER.size).astype(np.float64)
+    with np.errstate(invalid="ignore"):  # signalling NaNs from a garbage payload: refused just below, not warned about
+        values = np.frombuffer(data, dtype="<f4", count=payload_floats(flags, hand_dof), offset=HEADER.size).astype(np.float64)
     if not np.all(np.isfinite(values)) or not np.isfinite(ref_time):
         raise WireError("nonfinite", "payload holds NaN or inf")
     return Packet(

@@ -45,7 +45,8 @@ def test_wrong_key_unsigned_replay_and_stranger_are_rejected_and_counted(frames)
         raw.sendto(captured[1], addr)  # replays of accepted packets
         raw.sendto(captured[2], addr)
         _wait_for(rx, 9)
-        restarted = Sender(addr, key=KEY)  # a new session numbers above the old one: accepted
+        time.sleep(0.25)  # the first sender is silent for longer than the takeover time
+        restarted = Sender(addr, key=KEY)  # a new session takes over
         restarted.send(frames[5], time.monotonic_ns())
         _wait_for(rx, 10)
         raw.sendto(captured[0], addr)  # the old session replayed after the new one started

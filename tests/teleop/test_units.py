@@ -19,12 +19,34 @@ MS = 1_000_000
 
 def test_sequence_filter_says_why():
     f = seq.SequenceFilter()
-    assert [f.check(1, s) for s in (10, 11, 13)] == [seq.ACCEPT] * 3
-    assert f.check(1, 12) == seq.OUT_OF_ORDER
-    assert f.check(1, 11) == seq.DUPLICATE
-    assert f.check(2, 13) == seq.OLD_SESSION  # a replayed or stale session
-    assert f.check(2, 100) == seq.ACCEPT and f.session == 2  # a restarted sender numbers above
-    assert f.check(1, 14) == seq.OLD_SESSION
+    assert [f.check(1, s, t * MS) for s, t in ((10, 0), (11, 20), (13, 40))] == [seq.ACCEPT] * 3
+    assert f.check(1, 12, 41 * MS) == seq.OUT_OF_ORDER
+    assert f.check(1, 11, 42 * MS) == seq.DUPLICATE
+    assert f.check(2, 100, 100 * MS) == seq.BUSY  # session 1 sent 60 ms ago: it still holds the stream
+    assert f.check(2, 5, 300 * MS) == seq.ACCEPT and f.session == 2  # silent for the takeover time: any numbering takes over
+    assert f.check(1, 13, 600 * MS) == seq.OLD_SESSION  # a remembered session replayed
+    assert f.check(1, 14, 600 * MS) == seq.ACCEPT  # ... and coming back above its newest
+
+
+def test_sequence_jumps_are_bounded_by_the_time_since_the_newest_frame():
+    f = seq.SequenceFilter(policy=seq.SequencePolicy(max_jump=256, max_rate_hz=2000.0))
+    assert f.check(1, 1000, 0) == seq.ACCEPT
+    assert f.check(1, 2**64 - 1, 20 * MS) == seq.JUMP  # refused, and nothing changed:
+    assert f.check(1, 1001, 20 * MS) == seq.ACCEPT
+    assert f.check(1, 1001 + 256 + 40 + 1, 40 * MS) == seq.JUMP  # 256 + 2000/s x 20 ms
+    assert f.check(1, 1001 + 256 + 40, 40 * MS) == seq.ACCEPT
+    assert f.check(1, 1297 + 2000 * 60, 60_040 * MS) == seq.ACCEPT  # a minute of loss at 2 kHz: still the same sender
+
+
+def test_no_single_datagram_locks_out_a_later_sender():
+    f = seq.SequenceFilter()
+    assert f.check(0xFFFFFFFF, 2**64 - 1, 0) == seq.ACCEPT  # an extreme first packet takes a free stream...
+    assert f.check(7, 1_700_000_000_000_000, 100 * MS) == seq.BUSY
+    assert f.check(7, 1_700_000_000_000_001, 201 * MS) == seq.ACCEPT  # ... for the takeover time only
+    assert f.check(9, 0, 210 * MS) == seq.BUSY  # nor can another packet take it from a live sender
+    assert f.check(0xFFFFFFFF, 0, 210 * MS) == seq.OLD_SESSION
+    for t in range(1, 50):
+        assert f.check(7, 1_700_000_000_000_001 + t, (201 + 20 * t) * MS) == seq.ACCEPT
 
 
 def test_clock_map_exact_on_one_machine_and_fastest_path_across():
