@@ -18,6 +18,11 @@ thread, one tick every 20 ms, in this order: `read_state`, `read_hands`, then `w
   its capture time on the robot clock (`interpolation.CameraFrame`); None without a camera.
 - `camera_shape: tuple[int, int, int]`: (height, width, 3) of those frames.
 - `stats() -> dict`: counters worth reporting (frames captured/dropped, transport errors, ...).
+- optional `fault: str | None`: set (to the reason) once the robot faulted and is damping for good;
+  `omniclone_g1` then refuses every further observation and action (`BackendError`), so
+  `lerobot-record` discards the episode in progress and stops with a non-zero exit.
+- optional `reset_pose(frame)`: teleport the robot into a pose between two ticks (the sim back-end;
+  `omniclone_g1`'s `episode_reset`).
 - optional `max_clock_slew: float` (default 0.01): how much longer than 20 ms a tick may be made
   while the caller catches up (see `control_loop`); the simulator allows 3.0.
 
@@ -33,12 +38,13 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from omniclone.collect.errors import RecordingError
 from omniclone.collect.interpolation import FrameTimeline
 from omniclone.collect.safety import Targets
 from omniclone.embodiment.state import RobotState
 
 
-class BackendError(RuntimeError):
+class BackendError(RecordingError):
     """A back-end could not connect or lost its robot."""
 
 

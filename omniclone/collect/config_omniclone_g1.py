@@ -10,6 +10,7 @@ from omniclone.embodiment.timing import CAMERA_HZ
 from omniclone.unitree.config import UnitreeBackendConfig
 
 ROBOT_TYPE = "omniclone_g1"
+EPISODE_RESETS: tuple[str, ...] = ("stand", "reference", "none")
 
 
 @RobotConfig.register_subclass(ROBOT_TYPE)
@@ -32,6 +33,16 @@ class OmniCloneG1Config(RobotConfig):
     # Render the sim head camera in a worker process of its own (default), so rendering never holds
     # this process's GIL and delays the control thread; false renders in a thread of this process.
     camera_process: bool = True
+    # Sim back-end clock. "wall" (default): the 50 Hz loop runs in real time like a real robot, so a live
+    # operator sees a real-time robot; a starved CPU can then record fewer rows than the episode's
+    # length. "lockstep": simulated time advances exactly one tick per recorded frame (the loop waits
+    # for the recorder), so every episode is complete whatever the load — for generating datasets.
+    sim_clock: str = "wall"
+    # Sim back-end, at the start of every episode after the first (after each save or re-record):
+    # "stand" (default) resets the robot to the default standing pose where it is, heading kept;
+    # "reference" to the teleoperator's current command (joints, pelvis orientation, head, hands);
+    # "none" keeps the previous episode's end state (a fall stays a fall). Ignored by the unitree back-end.
+    episode_reset: str = "stand"
     # Seconds without a new action before the robot moves to the safe hold (default standing pose).
     command_timeout_s: float = 0.25
     # Seconds over which the reference moves into the hold, and back to the commands when they resume.
@@ -54,12 +65,17 @@ class OmniCloneG1Config(RobotConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         from omniclone.collect.controllers import CONTROLLER_CHOICES
+        from omniclone.collect.errors import RecordingConfigError
 
         if self.controller not in CONTROLLER_CHOICES:
-            raise ValueError(f"robot.controller must be one of {CONTROLLER_CHOICES}, got {self.controller!r}")
+            raise RecordingConfigError(f"robot.controller must be one of {CONTROLLER_CHOICES}, got {self.controller!r}")
+        if self.sim_clock not in ("wall", "lockstep"):
+            raise RecordingConfigError(f"robot.sim_clock must be wall or lockstep, got {self.sim_clock!r}")
+        if self.episode_reset not in EPISODE_RESETS:
+            raise RecordingConfigError(f"robot.episode_reset must be one of {EPISODE_RESETS}, got {self.episode_reset!r}")
         for name in ("command_timeout_s", "observation_timeout_s", "camera_fps"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"robot.{name} must be positive, got {getattr(self, name)}")
+                raise RecordingConfigError(f"robot.{name} must be positive, got {getattr(self, name)}")
         for name in ("hold_blend_s", "engage_blend_s", "hand_time_constant_s"):
             if getattr(self, name) < 0:
-                raise ValueError(f"robot.{name} must be >= 0, got {getattr(self, name)}")
+                raise RecordingConfigError(f"robot.{name} must be >= 0, got {getattr(self, name)}")

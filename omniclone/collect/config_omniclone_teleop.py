@@ -27,11 +27,18 @@ class OmniCloneTeleopConfig(TeleoperatorConfig):
     key_file: str | None = None
     buffer: int = 2
     stale_timeout_s: float = 0.5
+    # source=udp: seconds to wait for the sender's first frame, before anything is recorded (the
+    # dataset is created only after it arrived); then one line says none came. 0: do not wait.
+    first_frame_timeout_s: float = 10.0
 
     def __post_init__(self) -> None:
+        from omniclone.collect.errors import RecordingConfigError
+
         if not self.speed > 0:
-            raise ValueError(f"teleop.speed must be positive, got {self.speed}")
+            raise RecordingConfigError(f"teleop.speed must be positive, got {self.speed}")
         if self.buffer < 1:
-            raise ValueError(f"teleop.buffer must be at least 1 frame, got {self.buffer}")
+            raise RecordingConfigError(f"teleop.buffer must be at least 1 frame, got {self.buffer}")
         if not self.stale_timeout_s > 0:
-            raise ValueError(f"teleop.stale_timeout_s must be positive, got {self.stale_timeout_s}")
+            raise RecordingConfigError(f"teleop.stale_timeout_s must be positive, got {self.stale_timeout_s}")
+        if not self.first_frame_timeout_s >= 0:
+            raise RecordingConfigError(f"teleop.first_frame_timeout_s must be >= 0, got {self.first_frame_timeout_s}")

@@ -17,6 +17,16 @@ tick apart, whatever rate the caller runs at:
 - a caller too slow to follow loses the oldest samples beyond `max_backlog` (counted).
 
 Deadline: tick k must finish before tick k+1 is due; a later finish is a deadline miss.
+
+Lock-step (`lockstep=True`, the sim back-end's `--robot.sim_clock=lockstep`): no wall clock at all.
+The loop runs a tick whenever fewer than `LOCKSTEP_AHEAD` samples wait for the caller, and waits
+otherwise, so simulated time advances exactly one tick per sample taken and no sample is ever
+dropped or skipped, whatever the CPU load: a dataset gets one row per tick of its episode. The few
+ticks of look-ahead let the head camera capture the frame after each sample's instant.
+
+Episode reset (`request_reset`): between two ticks the back-end is put into a new pose (the sim
+back-end's `reset_pose`), the queued samples are discarded and the controller restarts, so the
+next sample the caller takes is the first of the new pose.
 """
 
 from __future__ import annotations
@@ -43,6 +53,7 @@ from omniclone.teleop.rate import set_realtime_priority
 logger = logging.getLogger(__name__)
 
 DEFAULT_MAX_SLEW: float = 0.01  # hardware: at most 1 % longer ticks while a caller catches up
+LOCKSTEP_AHEAD: int = 3  # lock-step: ticks the loop may run ahead of the caller (covers one 30 Hz camera period)
 MAX_CONSECUTIVE_ERRORS: int = 5
 
 
@@ -70,9 +81,10 @@ class TickSample:
 class SampleQueue:
     """Tick samples waiting for the caller, oldest first; thread-safe."""
 
-    def __init__(self, max_backlog: int = 25, restart_gap_s: float = 0.25) -> None:
+    def __init__(self, max_backlog: int = 25, restart_gap_s: float = 0.25, lockstep: bool = False) -> None:
         self.max_backlog = max_backlog
         self.restart_gap_s = restart_gap_s
+        self.lockstep = lockstep  # never drop or skip: the loop waits for the caller instead
         self._items: collections.deque[TickSample] = collections.deque()
         self._cond = threading.Condition()
         self._last_get = -np.inf
@@ -94,6 +106,23 @@ class SampleQueue:
             self._closed = True
             self._cond.notify_all()
 
+    def clear(self) -> int:
+        """Discard every queued sample (an episode reset); returns how many."""
+        with self._cond:
+            n = len(self._items)
+            self._items.clear()
+            self._cond.notify_all()
+            return n
+
+    def wait_for_room(self, limit: int, wake: Callable[[], bool], timeout: float = 0.1) -> bool:
+        """Lock-step: block until fewer than `limit` samples wait (True), or `wake()` holds or the timeout passes."""
+        with self._cond:
+            return self._cond.wait_for(lambda: len(self._items) < limit or self._closed or wake(), timeout) and len(self._items) < limit
+
+    def wake(self) -> None:
+        with self._cond:
+            self._cond.notify_all()
+
     def consumer_active(self) -> bool:
         return time.perf_counter() - self._last_get < self.restart_gap_s
 
@@ -112,7 +141,9 @@ class SampleQueue:
             now = time.perf_counter()
             done = complete_until()
             complete = [s for s in self._items if done is None or s.time <= done]
-            if now - self._last_get > self.restart_gap_s and self.returned:
+            if self.lockstep:
+                pass  # every sample, in order: the loop waited for this caller
+            elif now - self._last_get > self.restart_gap_s and self.returned:
                 if complete:  # the caller paused: start again at the newest complete sample
                     while self._items[0] is not complete[-1]:
                         self._items.popleft()
@@ -125,6 +156,7 @@ class SampleQueue:
             sample = self._items.popleft()
             self._last_get = now
             self.returned += 1
+            self._cond.notify_all()  # a lock-step loop waits for the room
         return sample
 
 
@@ -170,6 +202,7 @@ class ControlLoop:
         realtime: bool = True,
         priority: int = 0,
         history: int = 200_000,
+        lockstep: bool = False,
     ) -> None:
         self.backend = backend
         self.controller = controller
@@ -177,7 +210,8 @@ class ControlLoop:
         self.limits = limits
         self.samples = samples
         self.period = period
-        self.realtime = realtime
+        self.lockstep = lockstep
+        self.realtime = realtime and not lockstep  # lock-step runs on the caller's pace, never the wall clock
         self.stats = LoopStats()
         self._history = history
         self._stop = threading.Event()
@@ -191,6 +225,32 @@ class ControlLoop:
         self.priority_set = False
         self.last_tick_time: float | None = None  # robot clock of the latest tick
         self.last_command: Command | None = None  # the command the latest tick tracked
+        self._reset_request: Callable[[RobotState, Command | None], ReferenceFrame | None] | None = None
+        self._reset_done = threading.Event()
+        self._restart_controller = False
+        self.resets = 0
+
+    def request_reset(self, make_frame: Callable[[RobotState, Command | None], ReferenceFrame | None], timeout: float = 10.0) -> bool:
+        """Between two ticks, reset the back-end to `make_frame(state, latest command)` (see the module docstring).
+
+        Returns once done (False if the loop did not get to it within `timeout`)."""
+        if not self.running:
+            return False
+        self._reset_done.clear()
+        self._reset_request = make_frame
+        self.samples.wake()
+        return self._reset_done.wait(timeout)
+
+    def _reset(self) -> None:
+        make_frame, self._reset_request = self._reset_request, None
+        try:
+            latest, _ = self.commands.latest()
+            self.backend.reset_pose(make_frame(self.backend.read_state(), latest))
+            self.samples.clear()
+            self._restart_controller = True
+            self.resets += 1
+        finally:
+            self._reset_done.set()
 
     def start(self, warm_up_timeout_s: float = 30.0) -> None:
         """Start the loop thread; returns once the controller is warmed up and the first tick is due."""
@@ -239,7 +299,12 @@ class ControlLoop:
         consecutive_errors = 0
         k = 0
         while not self._stop.is_set():
-            if self.realtime:
+            if self._reset_request is not None:
+                self._reset()
+            if self.lockstep:
+                if not self.samples.wait_for_room(LOCKSTEP_AHEAD, lambda: self._stop.is_set() or self._reset_request is not None):
+                    continue
+            elif self.realtime:
                 delay = due - time.perf_counter()
                 if delay > 0:
                     time.sleep(delay)
@@ -268,7 +333,7 @@ class ControlLoop:
             if self.realtime and end > due + period:
                 st.deadline_misses += 1
             slew = 0.0
-            if self.samples.consumer_active():
+            if self.samples.consumer_active() and not self.lockstep:
                 extra = self.samples.complete_backlog(self._camera_time()) - 2  # one camera frame completes up to 2 ticks at once
                 slew = self.max_slew * min(1.0, max(0, extra) / 8)
                 self.slewed_ticks += slew > 0
@@ -284,8 +349,9 @@ class ControlLoop:
         hands = backend.read_hands()
         command, reference = self.commands.reference_at(state.time, self.period, state)
         window = [reference] * (self.controller.horizon + 1)
-        if k == 0:
+        if k == 0 or self._restart_controller:
             self.controller.reset(state, window)
+            self._restart_controller = False
         action = self.controller.act(state, window)
         head = action.head_targets if action.head_targets is not None else command.head_pos
         hand = action.hand_targets if action.hand_targets is not None else command.hand_pos

@@ -45,6 +45,7 @@ from lerobot.datasets.utils import DEFAULT_TASKS_PATH, INFO_PATH, STATS_PATH, Da
 from lerobot.utils.constants import HF_LEROBOT_HOME
 
 from omniclone.collect.config_omniclone_g1 import ROBOT_TYPE
+from omniclone.collect.errors import RecordingConfigError, RecordingError
 from omniclone.collect.layout import modality
 from omniclone.embodiment.timing import POLICY_HZ
 from omniclone.teleop.rate import current_scheduling, restore_scheduling
@@ -57,11 +58,11 @@ _NEVER_FLUSH = 1 << 30
 ON_DISK_FILE_SIZE_MB = 1  # what info.json records for the per-episode file limits (LeRobot requires > 0)
 
 
-class DatasetStorageError(RuntimeError):
+class DatasetStorageError(RecordingError):
     """The dataset root cannot take a recording (not writable, not enough free space)."""
 
 
-class DatasetRateError(ValueError):
+class DatasetRateError(RecordingConfigError):
     """The dataset's fps is not the robot's control rate: its rows would carry wrong timestamps."""
 
 
@@ -74,7 +75,7 @@ def check_rate(fps: float, where: str) -> None:
         )
 
 
-class DurabilityError(RuntimeError):
+class DurabilityError(RecordingError):
     """The dataset settings would make episodes non-atomic."""
 
 
@@ -121,10 +122,10 @@ def write_json_atomic(path: Path, value: Any) -> None:
     os.replace(tmp, path)
 
 
-def write_modality(root: str | Path) -> Path:
-    """`meta/modality.json` (GR00T LeRobot layout) for an `omniclone_g1` dataset."""
+def write_modality(root: str | Path, video_keys=None) -> Path:
+    """`meta/modality.json` (GR00T LeRobot layout) for an `omniclone_g1` dataset with these video features."""
     path = Path(root) / MODALITY_PATH
-    write_json_atomic(path, modality())
+    write_json_atomic(path, modality(video_keys))
     return path
 
 
@@ -266,6 +267,25 @@ def _save_episode(writer, original, episode_data: dict | None = None, parallel_e
         _ACTIVE.pop(root, None)
         restore_scheduling(scheduling)  # SVT-AV1 run as root leaves the encoding thread at SCHED_FIFO 99
     stage.commit()
+    _episode_boundary()
+
+
+# Called after every saved or discarded (re-recorded) episode of an omniclone_g1 dataset: the next
+# frame added belongs to a new episode. OmniCloneG1 resets the simulated robot there (episode_reset).
+EPISODE_LISTENERS: list = []
+
+
+def _episode_boundary() -> None:
+    for listener in list(EPISODE_LISTENERS):
+        try:
+            listener()
+        except Exception:  # noqa: BLE001 - a listener never spoils a saved episode
+            logger.exception("omniclone_g1: episode-boundary listener %r failed", listener)
+
+
+def _clear_episode_buffer(writer, original, *args, **kwargs):
+    original(*args, **kwargs)
+    _episode_boundary()
 
 
 def _warn_realtime_encoder(vcodec: str) -> None:
@@ -302,9 +322,11 @@ def make_durable(dataset: LeRobotDataset) -> LeRobotDataset:
     _DURABLE.add(root.absolute())
     write_json_atomic(root / INFO_PATH, _info_on_disk(meta.info).to_dict())
     if not (root / MODALITY_PATH).is_file():
-        write_modality(root)
+        write_modality(root, meta.video_keys)
     original = writer.save_episode
     writer.save_episode = types.MethodType(lambda self, *a, **k: _save_episode(self, original, *a, **k), writer)
+    original_clear = writer.clear_episode_buffer
+    writer.clear_episode_buffer = types.MethodType(lambda self, *a, **k: _clear_episode_buffer(self, original_clear, *a, **k), writer)
     writer._save_episode_data = types.MethodType(_save_episode_data, writer)
     writer._omniclone_durable = True
     return dataset

@@ -139,8 +139,10 @@ def default_command(yaw: float = 0.0) -> Command:
     return Command(DEFAULT_JOINT_POS.copy(), HAND_DEFAULT.copy(), rot.yaw_to_quat(np.array(yaw)).astype(np.float64), H.HEAD_DEFAULT.copy())
 
 
-def modality() -> dict:
-    """`meta/modality.json` in the GR00T LeRobot layout: state/action slices by body part, video, language."""
+def modality(video_keys=None) -> dict:
+    """`meta/modality.json` in the GR00T LeRobot layout: state/action slices by body part, video, language.
+
+    `video_keys`: the dataset's video features (None: the head camera's is assumed present)."""
 
     def groups(original_key: str) -> dict:
         out = {}
@@ -154,7 +156,7 @@ def modality() -> dict:
     return {
         "state": groups("observation.state"),
         "action": groups("action"),
-        "video": {GR00T_VIDEO_NAME: {"original_key": VIDEO_KEY}},
+        "video": {GR00T_VIDEO_NAME: {"original_key": VIDEO_KEY}} if video_keys is None or VIDEO_KEY in video_keys else {},
         "annotation": {GR00T_TASK_KEY: {"original_key": "task_index"}},
     }
 

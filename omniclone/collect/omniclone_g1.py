@@ -20,14 +20,16 @@ import numpy as np
 from lerobot.robots.robot import Robot
 
 from omniclone.collect import durable, sim_backend, unitree_backend  # noqa: F401  (they register back-ends "sim", "unitree")
-from omniclone.collect.backend import make_backend
+from omniclone.collect.backend import BackendError, make_backend
 from omniclone.collect.commands import CommandBuffer, HoldPolicy
 from omniclone.collect.config_omniclone_g1 import ROBOT_TYPE, OmniCloneG1Config
 from omniclone.collect.control_loop import ControlLoop, SampleQueue, TickSample
 from omniclone.collect.controllers import make_controller
+from omniclone.collect.errors import RecordingConfigError
 from omniclone.collect.layout import ACTION_NAMES, CAMERA_KEY, STATE_NAMES, parse_action, state_vector
 from omniclone.collect.safety import TargetLimits
 from omniclone.embodiment import head as H
+from omniclone.motion.frame import ReferenceFrame
 
 logger = logging.getLogger(__name__)
 
@@ -45,20 +47,62 @@ class HeadCamera:
         self.width = width
 
 
+def episode_start_pose(mode: str, state, command) -> ReferenceFrame:
+    """Where an episode starts (`episode_reset`): standing where the robot is, heading kept, or the command's pose."""
+    from omniclone import rotations as rot
+    from omniclone.collect.replay import standing_root_height
+    from omniclone.embodiment import DEFAULT_JOINT_POS, DEFAULT_ROOT_HEIGHT
+
+    x, y = float(state.root_pos[0]), float(state.root_pos[1])
+    z3, z29 = np.zeros(3), np.zeros(29)
+    if mode == "reference" and command is not None:
+        quat = rot.quat_normalize(np.asarray(command.waist_quat, dtype=np.float64))
+        joints = np.asarray(command.joint_pos, dtype=np.float64)
+        return ReferenceFrame(0.0, np.array([x, y, standing_root_height(joints, quat)]), quat, joints.copy(), z29, z3, z3,
+                              head_pos=np.asarray(command.head_pos, dtype=np.float64).copy(),
+                              hand_pos=np.asarray(command.hand_pos, dtype=np.float64).copy())
+    quat = rot.quat_yaw_only(np.asarray(state.root_quat, dtype=np.float64))
+    return ReferenceFrame(0.0, np.array([x, y, DEFAULT_ROOT_HEIGHT]), quat, DEFAULT_JOINT_POS.copy(), z29, z3, z3)
+
+
+def _check_setup(config: OmniCloneG1Config) -> None:
+    """The back-end exists and can deliver what the config asks of it (RecordingConfigError otherwise)."""
+    from omniclone.collect.backend import BACKENDS
+    from omniclone.collect.sim_backend import CAMERA_MODES
+
+    if config.backend not in BACKENDS:
+        raise RecordingConfigError(f"robot.backend={config.backend!r}: expected one of {', '.join(sorted(BACKENDS))}")
+    if config.camera not in CAMERA_MODES:
+        raise RecordingConfigError(f"robot.camera={config.camera!r}: expected one of {', '.join(CAMERA_MODES)}")
+    if config.backend == "unitree" and config.camera != "none":
+        raise RecordingConfigError(
+            f"robot.backend=unitree delivers no head image for robot.camera={config.camera!r} (render and synthetic are "
+            "the simulator's cameras): pass --robot.camera=none"
+        )
+    if config.checkpoint is not None and not Path(config.checkpoint).is_file():
+        raise RecordingConfigError(f"robot.checkpoint={config.checkpoint}: no such file (an exported tracker .onnx)")
+
+
 class OmniCloneG1(Robot):
     config_class = OmniCloneG1Config
     name = ROBOT_TYPE
 
     def __init__(self, config: OmniCloneG1Config) -> None:
+        """Checks the back-end, camera and controller settings and loads the controller now, so a bad setting
+        fails (in one line, `errors`) before `lerobot-record` creates the dataset."""
         super().__init__(config)
         self.config = config
+        _check_setup(config)
+        try:
+            self.controller_name, self._controller = make_controller(config.controller, config.checkpoint)
+        except (ValueError, OSError) as exc:
+            raise RecordingConfigError(f"robot.controller={config.controller}, robot.checkpoint={config.checkpoint}: {exc}") from None
         durable.install(min_free_mb=config.min_free_disk_mb)
         self.cameras = {} if config.camera == "none" else {CAMERA_KEY: HeadCamera(config.camera_fps, H.HEAD_CAMERA_HEIGHT, H.HEAD_CAMERA_WIDTH)}
         self.backend = None
         self.loop: ControlLoop | None = None
         self.commands: CommandBuffer | None = None
         self.samples: SampleQueue | None = None
-        self.controller_name: str | None = None
         self._t0 = 0.0
 
     # -- features -------------------------------------------------------------------------------------
@@ -94,24 +138,45 @@ class OmniCloneG1(Robot):
         if self.is_connected:
             raise RuntimeError(f"{self} is already connected")
         cfg = self.config
-        self.controller_name, controller = make_controller(cfg.controller, cfg.checkpoint)
+        controller = self._controller
         if cfg.control_thread_priority > 0:
             # Hand the GIL over within 1 ms (Python's default is 5 ms) so the 50 Hz thread is never held up long.
             sys.setswitchinterval(0.001)
         self.backend = make_backend(cfg)
         self.backend.connect()
         self.commands = CommandBuffer(HoldPolicy(cfg.command_timeout_s, cfg.hold_blend_s, cfg.engage_blend_s))
-        self.samples = SampleQueue(max_backlog=cfg.max_observation_backlog)
+        lockstep = self.lockstep
+        self.samples = SampleQueue(max_backlog=cfg.max_observation_backlog, lockstep=lockstep)
         self.loop = ControlLoop(
-            self.backend, controller, self.commands, TargetLimits(), self.samples, realtime=True, priority=cfg.control_thread_priority
+            self.backend, controller, self.commands, TargetLimits(), self.samples, realtime=True, priority=cfg.control_thread_priority,
+            lockstep=lockstep,
         )
         self._t0 = time.perf_counter()
         self.loop.start()
+        if cfg.episode_reset != "none" and hasattr(self.backend, "reset_pose"):
+            durable.EPISODE_LISTENERS.append(self.reset_episode)
         logger.info("%s connected: backend=%s controller=%s camera=%s", self, cfg.backend, self.controller_name, cfg.camera)
+
+    @property
+    def lockstep(self) -> bool:
+        """Simulated time advances one tick per observation taken (`sim_clock=lockstep`, sim back-end only)."""
+        return self.config.sim_clock == "lockstep" and self.config.backend == "sim"
+
+    def reset_episode(self) -> None:
+        """Reset the simulated robot for a new episode (`episode_reset`): the next observation is of the new pose.
+
+        Called by the dataset after each saved or re-recorded episode; a no-op on back-ends that cannot teleport."""
+        mode = self.config.episode_reset
+        if self.loop is None or mode == "none" or not hasattr(self.backend, "reset_pose"):
+            return
+        if not self.loop.request_reset(lambda state, command: episode_start_pose(mode, state, command)):
+            logger.warning("%s: the episode reset did not happen (control loop not running)", self)
 
     def disconnect(self) -> None:
         if self.loop is None:
             return
+        if self.reset_episode in durable.EPISODE_LISTENERS:
+            durable.EPISODE_LISTENERS.remove(self.reset_episode)
         self.loop.stop()
         stats = self.stats()
         self.backend.disconnect()
@@ -131,6 +196,8 @@ class OmniCloneG1(Robot):
             wall = time.perf_counter() - self._t0
             out["wall_s"] = wall
             out["slewed_ticks"] = loop.slewed_ticks
+            out["episode_resets"] = loop.resets
+            out["sim_clock"] = "lockstep" if loop.lockstep else "wall"
             out["realtime_priority"] = loop.priority_set
             out["fault"] = repr(loop.fault) if loop.fault else None
         if self.samples is not None:
@@ -153,6 +220,12 @@ class OmniCloneG1(Robot):
             raise RobotNotConnectedError(f"{self} is not connected; call connect() first")
         if self.loop.fault is not None:
             raise RuntimeError(f"{self}: the control loop stopped after repeated errors: {self.loop.fault!r}")
+        fault = getattr(self.backend, "fault", None)
+        if fault:  # a real robot in damping: no further sample is a demonstration; stop recording
+            raise BackendError(
+                f"{self}: the robot faulted and is damping ({fault}); the episode in progress is discarded "
+                "(only episodes saved before it are in the dataset) and recording stops"
+            )
 
     def _next_sample(self) -> tuple[TickSample, np.ndarray | None]:
         cam = self.backend.camera

@@ -41,8 +41,11 @@ class OmniCloneTeleop(Teleoperator):
     name = TELEOP_TYPE
 
     def __init__(self, config: OmniCloneTeleopConfig) -> None:
+        """Builds the frame source now — motion file loaded, UDP socket bound and first frame awaited — so
+        a bad setting fails before `lerobot-record` creates the dataset (`frame_sources`)."""
         super().__init__(config)
         self.config = config
+        self._prepared: FrameSource | None = make_frame_source(config)
         self.source: FrameSource | None = None
         self._last: dict[str, float] | None = None
 
@@ -71,7 +74,8 @@ class OmniCloneTeleop(Teleoperator):
     def connect(self, calibrate: bool = True) -> None:
         if self.source is not None:
             raise RuntimeError(f"{self} is already connected")
-        source = make_frame_source(self.config)
+        source = self._prepared if self._prepared is not None else make_frame_source(self.config)
+        self._prepared = None
         source.start()
         self.source = source
 

@@ -61,6 +61,8 @@ def read_episode(root: str | Path, episode: int) -> tuple[np.ndarray, np.ndarray
     from lerobot.datasets.dataset_metadata import LeRobotDatasetMetadata
 
     root = Path(root)
+    if not (root / "meta" / "info.json").is_file():  # else LeRobot goes looking for it on the Hub
+        raise ReplayError(f"{root}: not a LeRobot dataset ({'no meta/info.json' if root.is_dir() else 'no such directory'})")
     meta = LeRobotDatasetMetadata("local/replay", root=root)
     if not 0 <= episode < meta.total_episodes:
         raise ReplayError(f"{root}: episode {episode} does not exist (the dataset has {meta.total_episodes})")
@@ -76,7 +78,7 @@ def read_episode(root: str | Path, episode: int) -> tuple[np.ndarray, np.ndarray
     return actions, states, float(meta.fps)
 
 
-def _standing_root_height(joint_pos: np.ndarray, root_quat: np.ndarray) -> float:
+def standing_root_height(joint_pos: np.ndarray, root_quat: np.ndarray) -> float:
     """Pelvis height that puts the lower foot where it is in the default standing pose."""
     kin = g1_kinematics()
     origin = np.zeros((1, 3))
@@ -100,7 +102,7 @@ def replay_episode(root: str | Path, episode: int, *, controller: str = "auto", 
     sim = G1Sim()
     frame = ReferenceFrame(
         time=0.0,
-        root_pos=np.array([0.0, 0.0, _standing_root_height(first[j0:j1], quat)]),
+        root_pos=np.array([0.0, 0.0, standing_root_height(first[j0:j1], quat)]),
         root_quat=quat,
         joint_pos=first[j0:j1].copy(),
         joint_vel=np.zeros(29),

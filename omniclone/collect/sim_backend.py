@@ -14,6 +14,11 @@ real one would under load). The worker runs at normal priority on purpose: a rea
 would preempt the threads of this process that hold the GIL while the control thread waits for it
 (measured: more deadline misses under load, not fewer).
 
+Episode reset (`reset_pose`, from the control thread between two ticks): the sim is put into the
+given pose at rest, its clock moved on by one control period (so the new pose is strictly later
+than every earlier capture), and a head-camera frame is captured at once: samples of the new pose
+are never blended with images of the old one.
+
 Hands: the G1's MJCF has no hands, so the two Inspire hands are simulated as commanded-position
 actuators with a first-order response, h' = (u - h) / tau (tau = `hand_time_constant_s`).
 """
@@ -38,10 +43,12 @@ from omniclone.embodiment import head as H
 from omniclone.embodiment.hands import HAND_DEFAULT
 from omniclone.embodiment.state import RobotState
 from omniclone.embodiment.timing import CAMERA_HZ, DECIMATION, POLICY_DT
+from omniclone.motion.frame import ReferenceFrame
 from omniclone.sim.g1sim import G1Sim, G1SimConfig
 from omniclone.sim.render_process import RenderProcess
 
 CAMERA_MODES: tuple[str, ...] = ("render", "synthetic", "none")
+SIM_CLOCKS: tuple[str, ...] = ("wall", "lockstep")  # see OmniCloneG1Config.sim_clock
 
 
 class FirstOrderHands:
@@ -92,7 +99,7 @@ class SimBackend:
 
     def __init__(self, camera: str = "render", camera_hz: float = CAMERA_HZ, hand_time_constant_s: float = 0.1,
                  height: int = H.HEAD_CAMERA_HEIGHT, width: int = H.HEAD_CAMERA_WIDTH, camera_priority: int = 0,
-                 camera_process: bool = True) -> None:
+                 camera_process: bool = True, capture_depth: int = 3) -> None:
         if camera not in CAMERA_MODES:
             raise ValueError(f"omniclone_g1 sim: camera must be one of {CAMERA_MODES}, got {camera!r}")
         self.camera_mode = camera
@@ -103,7 +110,8 @@ class SimBackend:
         self.camera: FrameTimeline | None = None if camera == "none" else FrameTimeline()
         self.hands = FirstOrderHands(hand_time_constant_s)
         self.sim: G1Sim | None = None
-        self._capture = _Capture()
+        self._capture_depth = capture_depth
+        self._capture = _Capture(capture_depth)
         self._thread: threading.Thread | None = None
         self._next_capture = 0
         self._camera_error: BaseException | None = None
@@ -123,7 +131,7 @@ class SimBackend:
             # One llvmpipe thread: on a small CPU, Mesa's default (one per core) steals the control
             # thread's core for every frame and is no faster under load (17 ms vs 22-35 ms here).
             os.environ.setdefault("LP_NUM_THREADS", "1")
-            self._capture = _Capture()
+            self._capture = _Capture(self._capture_depth)
             self.capture_times = []
             self.delivered = []
             ready = threading.Event()
@@ -162,6 +170,20 @@ class SimBackend:
             self.sim.step(targets.joints, targets.head)
             self._maybe_capture()
         self.hands.step(targets.hands, POLICY_DT)
+
+    def reset_pose(self, frame: ReferenceFrame | None = None) -> None:
+        """Put the robot into `frame` (None: the default standing pose), at rest, one control period later."""
+        t = self.sim.time
+        self.sim.reset(frame, head=frame.head_pos if frame is not None else None)
+        self.sim.data.time = t + POLICY_DT
+        self.hands.pos = HAND_DEFAULT.copy() if frame is None or frame.hand_pos is None else np.asarray(frame.hand_pos, dtype=np.float64).copy()
+        if self.camera is not None:
+            if self.sim.time + 1e-9 < self._next_capture / self.camera_hz:  # the next capture is brought forward to now
+                self._capture.put(self._next_capture, self.sim.time, self.sim.data.qpos.copy())
+                self.capture_times.append(self.sim.time)
+                self._next_capture += 1
+            else:
+                self._maybe_capture()
 
     def stats(self) -> dict[str, Any]:
         return {
@@ -236,7 +258,8 @@ def _normal_scheduling(pid: int) -> None:
 def _from_config(config: Any) -> SimBackend:
     # The camera thread runs just below the control thread: a robot's camera outranks other programs.
     return SimBackend(camera=config.camera, camera_hz=config.camera_fps, hand_time_constant_s=config.hand_time_constant_s,
-                      camera_priority=max(0, config.control_thread_priority - 1), camera_process=config.camera_process)
+                      camera_priority=max(0, config.control_thread_priority - 1), camera_process=config.camera_process,
+                      capture_depth=16 if config.sim_clock == "lockstep" else 3)  # lock-step waits for frames, never drops them
 
 
 register_backend("sim", _from_config)

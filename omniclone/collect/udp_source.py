@@ -5,6 +5,10 @@ wire format, are checked (size, version, ranges, HMAC key when required, sequenc
 receiver's FIFO of `buffer` frames with zero-order hold — the same path as `omniclone teleop serve`.
 When no packet has been accepted for `stale_timeout_s` the source reports the default standing pose at
 the operator's last heading, so a lost operator makes the robot stand rather than freeze mid-motion.
+
+Building the source binds its socket (a port in use fails here) and waits up to
+`first_frame_timeout_s` (default 10 s) for the first accepted frame; without one it says so in one
+line. `lerobot-record` builds it before it creates the dataset, so neither leaves a dataset root behind.
 """
 
 from __future__ import annotations
@@ -31,13 +35,44 @@ class UdpFrameSource:
         self.stale_timeout_ns = int(stale_timeout_s * 1e9)
         self.stale_ticks = 0
         self._last: ReferenceFrame | None = None
+        self._running = False
+
+    def open(self) -> tuple[str, int]:
+        """Bind the socket and start receiving (idempotent); raises FrameSourceError when the address is taken."""
+        if not self._running:
+            try:
+                self.receiver.open()
+            except OSError as exc:
+                raise FrameSourceError(f"teleop.listen: {exc}") from None
+            self.receiver.start()
+            self._running = True
+        return self.receiver.address
+
+    def wait_first_frame(self, timeout_s: float) -> None:
+        """Return once a frame has been accepted; FrameSourceError after `timeout_s` without one."""
+        import time
+
+        from omniclone.teleop.address import format_endpoint
+
+        address = format_endpoint(self.open())
+        end = time.monotonic() + timeout_s
+        while self.receiver.last_accepted_ns is None:
+            if time.monotonic() > end:
+                c = self.receiver.counters
+                seen = f"; {c.datagrams} datagram(s) arrived, none accepted ({self.receiver.last_error})" if c.datagrams else ""
+                self.stop()
+                raise FrameSourceError(
+                    f"teleop.source=udp: no frame from a sender on {address} within {timeout_s:g} s{seen}; start "
+                    f"`omniclone teleop send --to {address}` first, or wait longer with --teleop.first_frame_timeout_s"
+                )
+            time.sleep(0.01)
 
     def start(self) -> None:
-        self.receiver.open()
-        self.receiver.start()
+        self.open()
 
     def stop(self) -> None:
         self.receiver.stop()
+        self._running = False
 
     def latest(self) -> ReferenceFrame | None:
         from omniclone.teleop.clock import monotonic_ns
@@ -77,9 +112,14 @@ def _udp_source(config: Any) -> UdpFrameSource:
     except ValueError as exc:
         raise FrameSourceError(str(exc)) from exc
     try:
-        return UdpFrameSource(listen, key=key, buffer=config.buffer, stale_timeout_s=config.stale_timeout_s)
+        source = UdpFrameSource(listen, key=key, buffer=config.buffer, stale_timeout_s=config.stale_timeout_s)
     except ValueError as exc:  # e.g. listening off loopback without a key
         raise FrameSourceError(str(exc)) from exc
+    if config.first_frame_timeout_s > 0:
+        source.wait_first_frame(config.first_frame_timeout_s)
+    else:
+        source.open()
+    return source
 
 
 register_frame_source("udp", _udp_source)

@@ -3,7 +3,9 @@
 `validate_dataset(root)` returns the problems found (each naming its file and what was expected)
 and the exact list of files an upload must send — metadata, and the data and video files the
 episode index refers to — leaving out what a recorder may leave behind (staging and temporary
-folders of an interrupted session, PNG frames).
+folders of an interrupted session, PNG frames). With `repair`, a missing `meta/modality.json` of an
+`omniclone_g1` dataset (LeRobot's `lerobot-edit-dataset` writes none) is regenerated from
+`meta/info.json` first, and the report says so.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ class DatasetReport:
     files: list[str] = field(default_factory=list)  # relative paths an upload sends
     ignored: list[str] = field(default_factory=list)  # present but not part of the dataset
     errors: list[str] = field(default_factory=list)
+    repaired: list[str] = field(default_factory=list)  # what `repair` fixed
 
     @property
     def ok(self) -> bool:
@@ -55,7 +58,7 @@ def _video_frames(path: Path) -> tuple[int, float]:
     return int(frames), duration
 
 
-def validate_dataset(root: str | Path) -> DatasetReport:
+def validate_dataset(root: str | Path, *, repair: bool = False) -> DatasetReport:
     from lerobot.datasets.dataset_metadata import LeRobotDatasetMetadata
 
     root = Path(root)
@@ -91,6 +94,11 @@ def validate_dataset(root: str | Path) -> DatasetReport:
     report.files += sorted(str(p.relative_to(root)) for p in (root / "meta" / "episodes").glob("*/*.parquet"))
 
     _check_features(meta, report)
+    if repair and not report.errors and meta.robot_type == ROBOT_TYPE and not (root / MODALITY_FILE).is_file():
+        from omniclone.collect.durable import write_modality
+
+        write_modality(root, meta.video_keys)
+        report.repaired.append(f"{MODALITY_FILE}: was missing, regenerated from meta/info.json")
     _check_modality(meta, report)
 
     data_files: dict[str, list[int]] = {}

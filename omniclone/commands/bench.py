@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from omniclone.commands._args import positive_float, positive_int
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
@@ -18,8 +20,8 @@ def register(subparsers) -> None:
     build = sub.add_parser("build", help="generate the procedural suite (18 strata x 20 clips, 90 frames at 30 Hz)")
     build.add_argument("--out", required=True, help="suite folder to write")
     build.add_argument("--seed", type=int, default=0, help="generator seed (the suite is a pure function of it)")
-    build.add_argument("--workers", type=int, help="processes (default: up to 2)")
-    build.add_argument("--clips-per-stratum", type=int, default=20, help="clips per stratum (default 20)")
+    build.add_argument("--workers", type=positive_int, help="processes (default: up to 2)")
+    build.add_argument("--clips-per-stratum", type=positive_int, default=20, help="clips per stratum (default 20)")
     build.add_argument("--strata", nargs="+", metavar="CATEGORY/LEVEL", help="only these strata, e.g. walk/fast jump/high")
     build.set_defaults(handler=_build)
 
@@ -31,7 +33,7 @@ def register(subparsers) -> None:
     )
     imp.add_argument("clips", nargs="+", help="motion files (.csv LAFAN1-G1, .npz mjlab or OmniClone, .pkl GMR)")
     imp.add_argument("--out", required=True, help="suite folder to write")
-    imp.add_argument("--window", type=float, help="window length in seconds (default: 89 frames at 30 Hz)")
+    imp.add_argument("--window", type=positive_float, help="window length in seconds (default: 89 frames at 30 Hz)")
     imp.set_defaults(handler=_import)
 
     stats = sub.add_parser("stats", help="a suite's per-stratum statistics beside the paper's")
@@ -46,7 +48,7 @@ def register(subparsers) -> None:
     run.add_argument("--suite", required=True)
     run.add_argument("--policy", action="append", required=True, metavar="SPEC", help="policy spec (repeat for several)")
     run.add_argument("--out", required=True, help="results folder (episodes are kept there; a rerun resumes)")
-    run.add_argument("--workers", type=int, help="processes (default: up to 2)")
+    run.add_argument("--workers", type=positive_int, help="processes (default: up to 2)")
     run.add_argument("--clips", nargs="+", metavar="ID", help="only these clip ids")
     run.set_defaults(handler=_run)
 

@@ -1,10 +1,11 @@
-"""`omniclone dataset upload|replay`: ship a recorded LeRobot dataset to the Hub, or replay an episode in sim."""
+"""`omniclone dataset validate|upload|replay`: check a recorded LeRobot dataset offline, ship it to the Hub, or replay an episode in sim."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import sys
 from pathlib import Path
 
 
@@ -16,12 +17,27 @@ def register(subparsers) -> None:
     )
     jobs = parser.add_subparsers(dest="dataset_command", metavar="JOB", title="jobs")
 
+    va = jobs.add_parser(
+        "validate",
+        help="check a dataset offline and say what is wrong",
+        description=(
+            "Check every file of a recorded dataset offline (metadata, episode index, parquet rows and timestamps, "
+            "video frame counts, meta/modality.json), as `upload` does before sending. A missing meta/modality.json "
+            "of an omniclone_g1 dataset (lerobot-edit-dataset writes none) is regenerated from meta/info.json "
+            "unless --no-repair."
+        ),
+    )
+    va.add_argument("root", metavar="DIR", help="dataset folder")
+    va.add_argument("--no-repair", action="store_true", help="only report; do not regenerate meta/modality.json")
+    va.set_defaults(handler=run_validate)
+
     up = jobs.add_parser(
         "upload",
         help="validate a dataset and push it to the Hub",
         description=(
             "Validate every file of a recorded dataset (metadata, episode index, parquet rows and timestamps, video "
-            "frame counts, meta/modality.json) and push exactly the dataset's files to the Hub with your token "
+            "frame counts, meta/modality.json, regenerated from meta/info.json when missing) and push exactly the "
+            "dataset's files to the Hub with your token "
             "(`huggingface-cli login`, $HF_TOKEN or --token). --dry-run validates and prints what would be sent."
         ),
     )
@@ -52,18 +68,48 @@ def register(subparsers) -> None:
     parser.set_defaults(handler=lambda args: parser.print_help() or 2)
 
 
-def run_upload(args: argparse.Namespace) -> int:
+def _require_dataset(root: Path) -> None:
+    from omniclone.cli import CommandError
+
+    if not (root / "meta" / "info.json").is_file():
+        raise CommandError(f"{root}: not a LeRobot dataset ({'no meta/info.json' if root.is_dir() else 'no such directory'})")
+
+
+def _validated(root: Path, *, repair: bool, purpose: str):
+    """The dataset's report, its repairs printed; a CommandError listing the problems when there are any."""
     from omniclone.cli import CommandError
     from omniclone.collect.validate import validate_dataset
+
+    _require_dataset(root)
+    report = validate_dataset(root, repair=repair)
+    for line in report.repaired:
+        print(f"{root}: repaired {line}")
+    if not report.ok:
+        for line in report.errors[:20]:
+            print(f"  {line}", file=sys.stderr)
+        if len(report.errors) > 20:
+            print(f"  ... and {len(report.errors) - 20} more", file=sys.stderr)
+        raise CommandError(f"{root} is not {purpose}: {len(report.errors)} problem(s), listed above")
+    return report
+
+
+def run_validate(args: argparse.Namespace) -> int:
+    root = Path(args.root)
+    report = _validated(root, repair=not args.no_repair, purpose="a valid dataset")
+    print(f"{root}: valid; {report.episodes} episode(s), {report.frames} frames at {report.fps:g} fps, robot {report.robot_type}, "
+          f"{len(report.files)} files ({report.total_bytes / 2**20:.1f} MB)")
+    if report.ignored:
+        print(f"not part of the dataset: {len(report.ignored)} file(s), e.g. {', '.join(report.ignored[:3])}")
+    return 0
+
+
+def run_upload(args: argparse.Namespace) -> int:
+    from omniclone.cli import CommandError
 
     root = Path(args.root)
     if "/" not in args.repo_id or args.repo_id.count("/") != 1 or not all(args.repo_id.split("/")):
         raise CommandError(f"--repo-id must be USER/NAME, got {args.repo_id!r}")
-    report = validate_dataset(root)
-    if not report.ok:
-        lines = "\n  ".join(report.errors[:20])
-        more = f"\n  ... and {len(report.errors) - 20} more" if len(report.errors) > 20 else ""
-        raise CommandError(f"{root} is not ready to upload ({len(report.errors)} problem(s)):\n  {lines}{more}")
+    report = _validated(root, repair=True, purpose="ready to upload")
     size_mb = report.total_bytes / 2**20
     print(f"{root}: {report.episodes} episode(s), {report.frames} frames at {report.fps:g} fps, robot {report.robot_type}")
     print(f"would send {len(report.files)} files ({size_mb:.1f} MB) to https://huggingface.co/datasets/{args.repo_id}")
@@ -95,9 +141,11 @@ def run_upload(args: argparse.Namespace) -> int:
 
 
 def run_replay(args: argparse.Namespace) -> int:
+    from omniclone.cli import CommandError
+
+    _require_dataset(Path(args.root))  # before the heavy imports; LeRobot would look for it on the Hub
     from tqdm import tqdm
 
-    from omniclone.cli import CommandError
     from omniclone.collect.replay import ReplayError, replay_episode
 
     bar = tqdm(unit="tick", leave=False)

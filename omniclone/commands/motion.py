@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from omniclone.commands._args import output_file, positive_float, positive_int
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
@@ -18,7 +20,7 @@ def register(subparsers) -> None:
     info = sub.add_parser("info", help="duration, fps, root speed and height statistics, joint-limit violations")
     info.add_argument("file", help="motion file (.csv LAFAN1-G1, .npz mjlab or OmniClone, .pkl GMR)")
     info.add_argument("--format", choices=_formats(), help="override the detected format")
-    info.add_argument("--source-fps", type=float, help="frame rate of formats that store none (LAFAN1 CSV: 30)")
+    info.add_argument("--source-fps", type=positive_float, help="frame rate of formats that store none (LAFAN1 CSV: 30)")
     info.add_argument("--json", action="store_true", help="print the statistics as JSON")
     info.set_defaults(handler=_info)
 
@@ -29,11 +31,11 @@ def register(subparsers) -> None:
         "*.mjlab.npz mjlab/BeyondMimic (trains in mjlab's tracking task), other .npz OmniClone.",
     )
     convert.add_argument("input")
-    convert.add_argument("output")
-    convert.add_argument("--fps", type=float, help="resample to this rate (e.g. 50 for training)")
+    convert.add_argument("output", type=output_file)
+    convert.add_argument("--fps", type=positive_float, help="resample to this rate (e.g. 50 for training)")
     convert.add_argument("--format", choices=_formats(), help="output format (default: from the output name)")
     convert.add_argument("--input-format", choices=_formats(), help="override the detected input format")
-    convert.add_argument("--source-fps", type=float, help="frame rate of inputs that store none (LAFAN1 CSV: 30)")
+    convert.add_argument("--source-fps", type=positive_float, help="frame rate of inputs that store none (LAFAN1 CSV: 30)")
     convert.add_argument(
         "--on-limit", choices=("report", "clamp", "error"), default="report",
         help="joint values outside the G1's limits: report them (default), clamp them, or refuse the file",
@@ -42,14 +44,14 @@ def register(subparsers) -> None:
 
     render = sub.add_parser("render", help="play a clip kinematically in MuJoCo and write an mp4")
     render.add_argument("file")
-    render.add_argument("output", help="output .mp4")
-    render.add_argument("--fps", type=float, default=30.0, help="video frame rate (default 30)")
+    render.add_argument("output", type=output_file, help="output .mp4")
+    render.add_argument("--fps", type=positive_float, default=30.0, help="video frame rate (default 30)")
     render.add_argument("--camera", default="tracking", help="camera: tracking (chase camera, default) or head_camera")
-    render.add_argument("--width", type=int, default=640)
-    render.add_argument("--height", type=int, default=480)
+    render.add_argument("--width", type=positive_int, default=640)
+    render.add_argument("--height", type=positive_int, default=480)
     render.add_argument("--start", type=float, default=0.0, help="first second to render")
-    render.add_argument("--duration", type=float, help="seconds to render (default: to the end)")
-    render.add_argument("--source-fps", type=float, help="frame rate of inputs that store none (LAFAN1 CSV: 30)")
+    render.add_argument("--duration", type=positive_float, help="seconds to render (default: to the end)")
+    render.add_argument("--source-fps", type=positive_float, help="frame rate of inputs that store none (LAFAN1 CSV: 30)")
     render.set_defaults(handler=_render)
 
 
@@ -84,7 +86,7 @@ def _convert(args: argparse.Namespace) -> int:
     from omniclone.motion import save_motion
 
     clip = _load(args.input, args.input_format, args.source_fps, args.on_limit)
-    if args.fps:
+    if args.fps is not None:
         clip = clip.resample(args.fps)
     try:
         path = save_motion(clip, args.output, format=args.format)

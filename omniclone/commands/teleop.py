@@ -34,7 +34,8 @@ def register(subparsers) -> None:
         ),
     )
     serve.add_argument("--listen", default=DEFAULT_ENDPOINT, metavar="HOST:PORT", help=f"address to listen on (default {DEFAULT_ENDPOINT}, loopback only)")
-    serve.add_argument("--robot", default="sim", choices=("sim",), help="robot to drive (default: sim, the MuJoCo G1)")
+    serve.add_argument("--robot", default="sim", choices=("sim",), help="robot to drive (default: sim, the MuJoCo G1; a real G1: lerobot-teleoperate "
+                       "--robot.type=omniclone_g1 --robot.backend=unitree --teleop.source=udp)")
     serve.add_argument("--controller", metavar="NAME",
                        help="tracker (default: the shipped transformer tracker; --controller-arg policy=FILE.onnx for another), "
                        "replay (PD to the reference joints), hold, or package.module:Class")

@@ -85,7 +85,7 @@ def record_episodes(clip_path: Path, root: Path, *, episodes: int, seconds: floa
     root = Path(root)
     _prepare_root(root)
     clip = load_motion(clip_path, fps=POLICY_HZ)
-    teleop = TimedTeleop(OmniCloneTeleopConfig(source="udp", listen="127.0.0.1:0"))
+    teleop = TimedTeleop(OmniCloneTeleopConfig(source="udp", listen="127.0.0.1:0", first_frame_timeout_s=0))
     robot = OmniCloneG1(OmniCloneG1Config(camera="render"))
     features = {**hw_to_dataset_features(robot.action_features, "action"),
                 **hw_to_dataset_features(robot.observation_features, "observation")}

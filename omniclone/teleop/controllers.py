@@ -58,7 +58,7 @@ def make_controller(spec: str = DEFAULT_CONTROLLER, options: dict[str, object] |
         raise ValueError(f"controller {spec!r} cannot be loaded: " + "; ".join(errors))
     try:
         controller = factory(**options)
-    except TypeError as exc:
+    except (TypeError, OSError) as exc:  # OSError: a policy file that is missing or unreadable
         raise ValueError(f"controller {spec!r}: {exc}") from None
     if not isinstance(controller, Controller):
         raise ValueError(f"controller {spec!r} does not implement omniclone.controller.Controller (horizon, reset, act)")

@@ -151,6 +151,11 @@ class UnitreeBackend:
 
     # -- faults ---------------------------------------------------------------------------------------
 
+    @property
+    def fault(self) -> str | None:
+        """Why the robot went into damping, unless it was asked to stop (None while it runs normally)."""
+        return self.damp_reason if self.phase == "damping" and self.damp_reason != "stop" else None
+
     def damp(self, reason: str) -> None:
         """Switch every motor to damping now and stay there until `disconnect` (idempotent)."""
         with self._lock:

@@ -23,7 +23,7 @@ def offline_env(home: Path) -> dict[str, str]:
 
 
 def lerobot_record(root: Path, home: Path, *, episodes: int, seconds: float, camera: str = "render",
-                   stats: Path | None = None, background: bool = False):
+                   stats: Path | None = None, background: bool = False, extra: tuple[str, ...] = ()):
     cmd = [
         str(BIN / "lerobot-record"), "--robot.type=omniclone_g1", "--teleop.type=omniclone_teleop",
         f"--robot.camera={camera}", f"--dataset.repo_id={REPO_ID}", f"--dataset.root={root}", f"--dataset.fps={FPS}",
@@ -34,6 +34,7 @@ def lerobot_record(root: Path, home: Path, *, episodes: int, seconds: float, cam
     ]
     if stats is not None:
         cmd.append(f"--robot.stats_path={stats}")
+    cmd += list(extra)  # later settings win
     if background:
         return subprocess.Popen(cmd, env=offline_env(home), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     return subprocess.run(cmd, env=offline_env(home), capture_output=True, text=True, timeout=300)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
 
 import pytest
 
@@ -37,13 +38,34 @@ def test_upload_refuses_a_damaged_dataset_and_the_offline_hub(recorded, tmp_path
     shutil.rmtree(root)
     shutil.copytree(recorded["root"], root)
     (root / "meta" / "modality.json").unlink()
-    assert main(["dataset", "upload", str(root), "--repo-id", "someone/g1_sim", "--dry-run"]) == 2
+    assert main(["dataset", "validate", str(root), "--no-repair"]) == 2
     assert "modality.json: missing" in capsys.readouterr().err
-    shutil.copy(recorded["root"] / "meta" / "modality.json", root / "meta" / "modality.json")
+    assert not (root / "meta" / "modality.json").exists()
     monkeypatch.setenv("HF_HUB_OFFLINE", "1")
     assert main(["dataset", "upload", str(root), "--repo-id", "someone/g1_sim"]) == 2
     assert "HF_HUB_OFFLINE" in capsys.readouterr().err
     assert main(["dataset", "upload", str(root), "--repo-id", "not-a-repo-id", "--dry-run"]) == 2
+
+
+def test_edit_dataset_output_gets_its_modality_back(recorded, tmp_path, capsys):
+    """lerobot-edit-dataset writes no meta/modality.json; validate (and upload) regenerate it from meta/info.json."""
+    from tests.collect.conftest import BIN, REPO_ID, offline_env
+
+    edited = tmp_path / "edited"
+    result = subprocess.run(
+        [str(BIN / "lerobot-edit-dataset"), f"--repo_id={REPO_ID}", f"--root={recorded['root']}", "--new_repo_id=omniclone/edited",
+         f"--new_root={edited}", "--operation.type=delete_episodes", "--operation.episode_indices=[0]"],
+        env=offline_env(tmp_path), capture_output=True, text=True, timeout=300,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert (edited / "meta" / "info.json").is_file() and not (edited / "meta" / "modality.json").exists()
+    assert main(["dataset", "validate", str(edited)]) == 0
+    out = capsys.readouterr().out
+    assert "repaired meta/modality.json: was missing, regenerated" in out and "valid; 1 episode(s)" in out
+    assert json.loads((edited / "meta" / "modality.json").read_text()) == json.loads((recorded["root"] / "meta" / "modality.json").read_text())
+    (edited / "meta" / "modality.json").unlink()
+    assert main(["dataset", "upload", str(edited), "--repo-id", "someone/edited", "--dry-run"]) == 0
+    assert "dry run: valid" in capsys.readouterr().out and (edited / "meta" / "modality.json").is_file()
 
 
 def test_replay_reports_tracking_error(recorded, tmp_path, capsys):

@@ -70,7 +70,7 @@ def test_udp_source_delivers_sent_frames_and_stands_when_the_stream_stops():
     from omniclone.teleop.sender import Sender
     from tests.helpers import swaying_clip
 
-    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(source="udp", listen="127.0.0.1:0", stale_timeout_s=0.3))
+    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(source="udp", listen="127.0.0.1:0", stale_timeout_s=0.3, first_frame_timeout_s=0))
     teleop.connect()
     try:
         port = teleop.source.receiver.address[1]
