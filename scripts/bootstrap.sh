@@ -2,8 +2,9 @@
 # Make the project's virtual environment (.venv) from uv.lock on a fresh machine.
 #   scripts/bootstrap.sh [--extra test]
 # Finds Python 3.12, installs uv if it is missing (into .tools/), syncs .venv exactly to the lock
-# file, installs the OSMesa library MuJoCo renders with on a machine without a GPU, and the CMU motion
-# capture `omniclone demo` retargets (Debian's assimp-testmodels).
+# file, installs the OSMesa library MuJoCo renders with on a machine without a GPU, FFmpeg's shared
+# libraries (torchcodec, LeRobot's video decoder, loads FFmpeg 4 to 8), and the CMU motion capture
+# `omniclone demo` retargets (Debian's assimp-testmodels).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -57,6 +58,44 @@ ensure_osmesa() {
   fi
 }
 
+# FFmpeg major version -> the Debian/Ubuntu packages of its shared libraries (what torchcodec links against)
+ffmpeg_packages() {
+  case "$1" in
+    4) echo "libavutil56 libavcodec58 libavformat58 libavdevice58 libavfilter7 libswscale5 libswresample3" ;;
+    5) echo "libavutil57 libavcodec59 libavformat59 libavdevice59 libavfilter8 libswscale6 libswresample4" ;;
+    6) echo "libavutil58 libavcodec60 libavformat60 libavdevice60 libavfilter9 libswscale7 libswresample4" ;;
+    7) echo "libavutil59 libavcodec61 libavformat61 libavdevice61 libavfilter10 libswscale8 libswresample5" ;;
+    8) echo "libavutil60 libavcodec62 libavformat62 libavdevice62 libavfilter11 libswscale9 libswresample6" ;;
+  esac
+}
+
+ensure_ffmpeg() {
+  # torchcodec tries FFmpeg 8 down to 4 (libavutil.so.60 .. .56); without any, every LeRobot command
+  # prints its loading traceback and lerobot-info fails
+  if { ldconfig -p 2>/dev/null || /sbin/ldconfig -p 2>/dev/null; } | grep -qE "libavutil\.so\.(5[6-9]|60) "; then return; fi
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    local v pkgs=""
+    for v in 8 7 6 5 4; do  # the newest FFmpeg this distribution packages
+      if apt-cache show "$(ffmpeg_packages "$v" | cut -d' ' -f1)" >/dev/null 2>&1; then pkgs="$(ffmpeg_packages "$v")"; break; fi
+    done
+    if [ -z "$pkgs" ]; then
+      apt-get update -q >/dev/null 2>&1 || true
+      for v in 8 7 6 5 4; do
+        if apt-cache show "$(ffmpeg_packages "$v" | cut -d' ' -f1)" >/dev/null 2>&1; then pkgs="$(ffmpeg_packages "$v")"; break; fi
+      done
+    fi
+    if [ -n "$pkgs" ]; then
+      echo "bootstrap: installing FFmpeg's shared libraries for torchcodec ($pkgs)" >&2
+      # shellcheck disable=SC2086
+      apt-get install -y -q $pkgs >/dev/null 2>&1 || { apt-get update -q >/dev/null 2>&1 && apt-get install -y -q $pkgs >/dev/null; } \
+        || echo "bootstrap: warning: could not install $pkgs; LeRobot falls back to pyav after a torchcodec traceback" >&2
+      return
+    fi
+  fi
+  echo "bootstrap: warning: FFmpeg's shared libraries (4 to 8) are missing; torchcodec cannot load and every LeRobot command" \
+       "prints its traceback. Install them, e.g. sudo apt-get install $(ffmpeg_packages 5) (Debian 12), or conda install ffmpeg" >&2
+}
+
 ensure_demo_bvh() {
   # `omniclone demo` retargets CMU 01_01.bvh from this package (or any --bvh FILE)
   if [ -f /usr/share/assimp/models/BVH/01_01.bvh ]; then return; fi
@@ -80,4 +119,5 @@ if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; th
   echo "bootstrap: .venv synced from uv.lock in $(( $(date +%s) - start )) s" >&2
 fi
 ensure_osmesa
+ensure_ffmpeg
 ensure_demo_bvh

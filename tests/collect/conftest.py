@@ -38,3 +38,31 @@ def lerobot_record(root: Path, home: Path, *, episodes: int, seconds: float, cam
     if background:
         return subprocess.Popen(cmd, env=offline_env(home), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     return subprocess.run(cmd, env=offline_env(home), capture_output=True, text=True, timeout=300)
+
+
+def record_and_kill(root: Path, home: Path, *, saved: int = 2, timeout_s: float = 300) -> int:
+    """lerobot-record 6 episodes of 2 s (synthetic camera), SIGKILL it 0.7 s into the episode after `saved` were
+    saved; returns how many episodes meta/info.json then holds."""
+    import json
+    import signal
+    import time
+
+    proc = lerobot_record(root, home, episodes=6, seconds=2, camera="synthetic", background=True)
+    try:
+        deadline = time.monotonic() + timeout_s
+        done = 0
+        while time.monotonic() < deadline and proc.poll() is None:
+            info = root / "meta" / "info.json"
+            if info.is_file():
+                done = json.loads(info.read_text())["total_episodes"]
+                if done >= saved:
+                    break
+            time.sleep(0.05)
+        assert done >= saved, f"lerobot-record did not save {saved} episodes: {proc.stderr.read()[-2000:] if proc.poll() is not None else ''}"
+        time.sleep(0.7)  # well inside the next 2 s episode
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return json.loads((root / "meta" / "info.json").read_text())["total_episodes"]

@@ -3,10 +3,7 @@ resuming afterwards, an unwritable root and a full disk refused before recording
 
 from __future__ import annotations
 
-import json
 import os
-import signal
-import time
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +12,7 @@ import pytest
 from omniclone.collect.durable import STAGING_DIR, DatasetStorageError, check_storage
 from omniclone.collect.layout import ACTION_NAMES, STATE_NAMES
 from omniclone.collect.synthetic_camera import synthetic_frame
-from tests.collect.conftest import REPO_ID, lerobot_record
+from tests.collect.conftest import REPO_ID, record_and_kill
 
 
 def _features():
@@ -44,24 +41,7 @@ def _load(root):
 @pytest.mark.slow
 def test_sigkill_mid_episode_leaves_every_earlier_episode_loadable(tmp_path):
     root = tmp_path / "ds"
-    proc = lerobot_record(root, tmp_path, episodes=6, seconds=2, camera="synthetic", background=True)
-    try:
-        deadline = time.monotonic() + 180
-        saved = 0
-        while time.monotonic() < deadline and proc.poll() is None:
-            info = root / "meta" / "info.json"
-            if info.is_file():
-                saved = json.loads(info.read_text())["total_episodes"]
-                if saved >= 2:
-                    break
-            time.sleep(0.05)
-        assert saved >= 2, f"lerobot-record did not save 2 episodes: {proc.stderr.read()[-2000:] if proc.poll() is not None else ''}"
-        time.sleep(0.7)  # well inside the next 2 s episode
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    saved = record_and_kill(root, tmp_path)
     from lerobot.datasets import LeRobotDataset
 
     ds = LeRobotDataset(REPO_ID, root=root, video_backend="pyav")

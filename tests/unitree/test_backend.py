@@ -12,8 +12,7 @@ from cyclonedds.core import DDSException
 import numpy as np
 import pytest
 
-from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, KD, KP
-from omniclone.embodiment.timing import DECIMATION
+from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, JOINT_NAMES, KD, KP
 from omniclone.sim.g1sim import G1Sim, G1SimConfig
 from omniclone.unitree.backend import UnitreeBackend, UnitreeBackendConfig, UnitreeBackendError, minimum_jerk
 from omniclone.unitree.bridge import BridgeConfig, SimBridge, gantry_model
@@ -33,17 +32,25 @@ def _robot(domain_id: int, **kw) -> UnitreeBackend:
     return UnitreeBackend(UnitreeBackendConfig(interface="lo", dds_domain_id=domain_id, **kw))
 
 
-def _direct_run(bridge: SimBridge, start_step: int, commands: np.ndarray) -> np.ndarray:
-    """The `sim` back-end's physics for the same targets: G1Sim, each target held 4 physics steps, same harness."""
-    sim = G1Sim(G1SimConfig(decimation=DECIMATION, with_body_states=False), model=gantry_model())
+def _direct_run(bridge: SimBridge, start_step: int, steps: int) -> np.ndarray:
+    """The `sim` back-end's physics (G1Sim, same harness) fed, physics step by physics step, exactly the motor
+    targets and gains the bridge applied (its log): the joints after each step. No clock is involved, so the
+    comparison is deterministic; how long each 20 ms target lasted over DDS is a separate, reported fact."""
+    sim = G1Sim(G1SimConfig(decimation=1, with_body_states=False), model=gantry_model())
     sim.model.eq_data[:] = bridge.sim.model.eq_data  # the same harness anchor
     sim.data.qpos[:] = bridge.log.qpos[start_step - 1]
     sim.data.qvel[:] = bridge.log.qvel[start_step - 1]
     mujoco.mj_forward(sim.model, sim.data)
+    act = np.array([sim.model.actuator(n).id for n in JOINT_NAMES])
     joints = []
-    for q in commands:
-        joints.append(sim.state().joint_pos)
-        sim.step(q)
+    for i in range(start_step, start_step + steps):
+        kp = bridge.log.kp[i]
+        sim.model.actuator_gainprm[act, 0] = kp  # the motors' PD law, as the bridge parameterises it
+        sim.model.actuator_biasprm[act, 0] = 0.0
+        sim.model.actuator_biasprm[act, 1] = -kp
+        sim.model.actuator_biasprm[act, 2] = -KD.astype(np.float32)  # the gains travel as float32
+        sim.step(bridge.log.q_target[i])
+        joints.append(sim.data.qpos[7:36].copy())
     return np.array(joints)
 
 
@@ -91,19 +98,24 @@ def test_stand_up_track_and_stop_match_the_sim_backend(domain_id):
     steps_after = [i for i, s in enumerate(log.command_seq) if s > last_track]
     assert steps_after and all(np.all(log.kp[i] == 0) for i in steps_after)
 
-    # Same commands on the sim back-end's physics (each target held exactly 4 physics steps), from the bridge's
-    # state when the first tracking target arrived; compared at equal simulation times. Over DDS a 20 ms target
-    # lasts 3 to 5 physics steps (two free-running clocks; now and then one is replaced within a step).
+    # The same targets on the sim back-end's physics, step for step as the bridge applied them: identical motion.
     start = log.command_seq.index(first_track)
-    bridge_joints = np.array([log.qpos[start + 4 * j - 1][7:36] for j in range(250)])
-    direct_joints = _direct_run(bridge, start, clip.joint_pos[:250])
+    end = log.command_seq.index(last_track + 1) if last_track + 1 in log.command_seq else len(log.command_seq)
+    assert all(np.array_equal(log.kp[i], KP.astype(np.float32)) for i in range(start, end))  # the embodiment's gains throughout
+    direct_joints = _direct_run(bridge, start, end - start)
+    bridge_joints = np.array([q[7:36] for q in log.qpos[start:end]])
     err = np.abs(bridge_joints - direct_joints)
-    print(f"bridge vs direct G1Sim: max {err.max():.4f} rad, rms {np.sqrt((err ** 2).mean()):.4f} rad")
-    assert err.max() < 0.05 and np.sqrt((err**2).mean()) < 0.01
-    # And the robot saw the bridge's states: what it read tracks the reference like the direct run does.
-    robot_joints = np.array([s.joint_pos for s in states])
-    assert np.abs(robot_joints[25:] - direct_joints[25:]).max() < 0.05
-    assert np.abs(direct_joints[50:] - clip.joint_pos[50:250]).mean() < 0.1  # it tracks (PD lag only)
+    held = np.bincount(np.array(log.command_seq[start:end]) - first_track)
+    print(f"bridge vs direct G1Sim: max {err.max():.2e} rad; physics steps per 20 ms target over DDS: "
+          f"{held.min()} to {held.max()} (mean {held.mean():.2f})")
+    assert err.max() < 1e-6
+    # It tracks (PD lag only): at the bridge step each target arrived, the joints are near the reference.
+    arrived = np.array([log.command_seq.index(first_track + j) for j in range(50, 250)])
+    assert np.abs(np.array([q[7:36] for q in np.array(log.qpos)[arrived]]) - clip.joint_pos[50:250]).mean() < 0.1
+    # And the robot saw the bridge's states: each state it read is one the bridge published (float32 on the wire).
+    published = np.array([q[7:36] for q in log.qpos]).astype(np.float32)
+    for state in states[::25]:
+        assert np.abs(published - state.joint_pos.astype(np.float32)).max(axis=1).min() < 1e-6
 
 
 def test_bridge_pause_makes_the_robot_damp(domain_id):

@@ -54,3 +54,50 @@ def test_no_robot_on_the_interface_is_a_backend_error(domain_id):
     robot = OmniCloneG1(_config(domain_id, connect_timeout_s=0.5))
     with pytest.raises(BackendError, match="unitree back-end on 'lo'"):
         robot.connect()
+
+
+@pytest.mark.parametrize("fault", ["frozen", "killed"])
+def test_a_lost_link_discards_the_episode_and_stops_recording(domain_id, tmp_path, fault):
+    """LeRobot's record loop on the unitree back-end: the bridge freezes for 1 s (as under SIGSTOP) or dies mid-episode.
+    The robot damps, the episode in progress is not saved, and recording stops with the fault (the CLI exits non-zero)."""
+    import threading
+
+    from lerobot.datasets import LeRobotDataset
+    from lerobot.processor import make_default_processors
+    from lerobot.scripts.lerobot_record import record_loop
+    from lerobot.utils.feature_utils import hw_to_dataset_features
+
+    from omniclone.collect import OmniCloneTeleop, OmniCloneTeleopConfig
+
+    bridge = SimBridge(BridgeConfig(domain_id=domain_id, gantry=True)).start()
+    robot = OmniCloneG1(_config(domain_id, startup_s=0.5, connect_timeout_s=5.0, state_timeout_s=0.3, targets_timeout_s=0.3))
+    teleop = OmniCloneTeleop(OmniCloneTeleopConfig())
+    features = {**hw_to_dataset_features(robot.action_features, "action"), **hw_to_dataset_features(robot.observation_features, "observation")}
+    dataset = LeRobotDataset.create("test/unitree_fault", 50, features, root=tmp_path / "ds", robot_type=robot.name)
+    processors = make_default_processors()
+    events = {"exit_early": False, "stop_recording": False, "rerecord_episode": False}
+
+    def episode(seconds):
+        record_loop(robot=robot, events=events, fps=50, teleop_action_processor=processors[0], robot_action_processor=processors[1],
+                    robot_observation_processor=processors[2], dataset=dataset, teleop=teleop, control_time_s=seconds, single_task="fault")
+
+    teleop.connect()
+    robot.connect()
+    try:
+        episode(1.0)
+        dataset.save_episode()  # a good demonstration
+        trigger = threading.Timer(0.5, (lambda: bridge.pause(1.0)) if fault == "frozen" else bridge.stop)
+        trigger.start()
+        with pytest.raises(BackendError, match=r"faulted and is damping \(stale state"):
+            episode(4.0)
+        trigger.join()
+        assert robot.backend.phase == "damping"
+        with pytest.raises(BackendError, match="faulted"):  # and it stays refused: no later episode records a damped robot
+            robot.get_observation()
+    finally:
+        dataset.finalize()
+        robot.disconnect()
+        teleop.disconnect()
+        bridge.stop()
+    ds = LeRobotDataset("test/unitree_fault", root=tmp_path / "ds")
+    assert ds.num_episodes == 1 and 40 <= ds.num_frames <= 51
