@@ -38,5 +38,5 @@ def make_controller(spec: str = DEFAULT_CONTROLLER, options: dict[str, object] |
         spec = f"tracker:{policy}" if policy else "default"
     try:
         return build_controller(parse_controller_spec(spec), options)
-    except ValueError as exc:
+    except (ValueError, OSError) as exc:  # OSError: a policy file that is missing or unreadable
         raise ValueError(f"controller {spec!r}: {exc}") from None
