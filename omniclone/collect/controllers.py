@@ -20,6 +20,10 @@ def resolve_controller_spec(name: str, checkpoint: str | None = None) -> Control
     if checkpoint:
         if text not in ("default", "tracker"):
             raise ValueError(f"omniclone_g1: checkpoint={checkpoint!r} needs controller=tracker (or auto), not {name!r}")
+        from pathlib import Path
+
+        if not Path(checkpoint).is_file():
+            raise ValueError(f"omniclone_g1: robot.checkpoint={checkpoint}: no such file (an exported tracker .onnx)")
         text = f"tracker:{checkpoint}"
     elif text == "tracker":
         text = "default"

@@ -22,12 +22,13 @@ from omniclone.collect.controllers import make_controller
 from omniclone.collect.layout import GROUPS, STATE_DIM, command_from_vector, state_vector
 from omniclone.collect.safety import TargetLimits, Targets
 from omniclone.collect.sim_backend import FirstOrderHands
+from omniclone.embodiment.actuation import actuation_of
 from omniclone.embodiment.bodies import FEET
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, DEFAULT_ROOT_HEIGHT
 from omniclone.embodiment.kinematics import g1_kinematics
 from omniclone.embodiment.timing import POLICY_DT
 from omniclone.motion.frame import ReferenceFrame
-from omniclone.sim.g1sim import G1Sim
+from omniclone.sim.g1sim import G1Sim, G1SimConfig
 
 MAX_LAG_TICKS = 25
 FALL_HEIGHT_M = 0.45  # pelvis below this: the replayed robot is on the floor
@@ -99,7 +100,7 @@ def replay_episode(root: str | Path, episode: int, *, controller: str = "auto", 
     d0, d1 = GROUPS["head"]
     first = states[0]
     quat = rot.quat_normalize(first[w0:w1])
-    sim = G1Sim()
+    sim = G1Sim(G1SimConfig(actuation=actuation_of(ctrl)))  # the controller's PD gains, default pose, dt
     frame = ReferenceFrame(
         time=0.0,
         root_pos=np.array([0.0, 0.0, standing_root_height(first[j0:j1], quat)]),

@@ -88,7 +88,7 @@ def tracker_rollout(clip_path: Path, out_dir: Path, *, seconds: float, video_fps
     from omniclone.embodiment import head as H
     from omniclone.embodiment.timing import POLICY_HZ
     from omniclone.motion import load_motion
-    from omniclone.sim import G1Sim
+    from omniclone.sim import G1Sim, G1SimConfig
     from omniclone.sim.video import VideoWriter
 
     clip = load_motion(clip_path, fps=POLICY_HZ)
@@ -97,8 +97,8 @@ def tracker_rollout(clip_path: Path, out_dir: Path, *, seconds: float, video_fps
     n = len(frames)
     every = max(1, int(round(POLICY_HZ / video_fps)))
     out_dir.mkdir(parents=True, exist_ok=True)
-    sim, reference = G1Sim(), G1Sim()
     controller = default_tracker()
+    sim, reference = G1Sim(G1SimConfig(actuation=controller.actuation)), G1Sim()
     horizon = int(getattr(controller, "horizon", 0))
     window = lambda k: [frames[min(k + i, n - 1)] for i in range(horizon + 1)]  # noqa: E731
     act_ms: list[float] = []

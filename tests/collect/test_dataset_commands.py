@@ -73,7 +73,7 @@ def test_replay_reports_tracking_error(recorded, tmp_path, capsys):
     assert main(["dataset", "replay", str(recorded["root"]), "--episode", "0", "--json", str(out_json)]) == 0
     report = json.loads(out_json.read_text())
     n = json.loads((recorded["root"] / "meta" / "info.json").read_text())
-    assert report["frames"] > 0 and report["controller"] in {"tracker", "joint_replay"}
+    assert report["frames"] > 0 and report["controller"] in {"default", "replay"}
     assert 0 <= report["joint_rmse_deg"] <= report["joint_rmse_deg_no_lag"] + 1e-9
     assert report["joint_rmse_deg"] < 45 and report["hand_rmse"] < 0.05 and report["head_rmse_deg"] < 5
     assert "joint position RMSE" in capsys.readouterr().out

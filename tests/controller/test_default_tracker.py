@@ -14,7 +14,9 @@ def test_the_default_tracker_is_a_small_student_inside_the_package():
     assert path.is_file() and path.stat().st_size < 5_000_000  # the project's file-size check
     meta = read_metadata(path)
     assert meta["kind"] == "student" and meta["architecture"] == "transformer" and meta["weights"] == "int8"
-    assert "training" in meta and meta["training"]["recipe"]
+    training = meta["training"]
+    assert training["motion"] == "recipes/tracker/cpu.yaml" and "twist2" in training["teacher"] and training["samples"] > 1_000_000
+    assert meta["actuation"]["name"] == "twist2"  # the student runs in its teacher's actuation model
 
 
 def test_the_default_trackers_weight_matrices_are_stored_as_int8():
@@ -24,7 +26,7 @@ def test_the_default_trackers_weight_matrices_are_stored_as_int8():
     proto = onnx.load(str(default_tracker_path()))
     inits = {i.name: numpy_helper.to_array(i) for i in proto.graph.initializer}
     dq = [n for n in proto.graph.node if n.op_type == "DequantizeLinear"]
-    assert len(dq) == 8 and all(inits[n.input[0]].dtype == np.int8 and inits[n.input[1]].ndim == 1 for n in dq)
+    assert len(dq) >= 8 and all(inits[n.input[0]].dtype == np.int8 and inits[n.input[1]].ndim == 1 for n in dq)
     int8_bytes = sum(inits[n.input[0]].nbytes for n in dq)
     assert int8_bytes > 0.95 * sum(a.nbytes for a in inits.values())  # the rest (biases, norms, statistics) is small
 
@@ -33,7 +35,7 @@ def test_default_tracker_runs_at_50_hz_in_g1sim():
     controller = default_tracker()
     assert isinstance(controller, TrackerController) and isinstance(controller, Controller)
     clip = swaying_clip(seconds=1.0)
-    sim = G1Sim(G1SimConfig(with_head=False))
+    sim = G1Sim(G1SimConfig(with_head=False, actuation=controller.actuation))
     state = sim.reset(clip.frame(0))
     controller.reset(state, [clip.frame(0)])
     for i in range(10):

@@ -36,14 +36,20 @@ def _env(clips, n=2, actuation=None, **kw):
     return MujocoTrackingEnv(clips, MujocoEnvConfig(num_envs=n, threads=2, randomize=False, **kw), actuation=actuation or MJLAB_ACTUATION)
 
 
-def test_env_physics_and_observations_equal_g1sim(walk_clip):
-    env = _env([walk_clip], n=2)
+def _start_every_env_at(env, clip, k: int):
+    """Put every env of `env` on frame k of its one clip (no reset noise); returns that frame."""
     env.clip[:] = 0
-    env.frame[:] = 10
-    frame = walk_clip.frame(10, with_bodies=False)
-    for i in range(2):
+    env.frame[:] = k
+    frame = clip.frame(k, with_bodies=False)
+    for i in range(env.num_envs):
         env.sims[i].reset(frame)
         env._read(i)
+    return frame
+
+
+def test_env_physics_and_observations_equal_g1sim(walk_clip):
+    env = _env([walk_clip], n=2)
+    frame = _start_every_env_at(env, walk_clip, 10)
     sim = G1Sim(G1SimConfig(with_head=False))
     state = sim.reset(frame)
     gen = np.random.default_rng(0)
@@ -129,12 +135,7 @@ def test_batched_twist2_equals_the_controller(twist2_file, walk_clip):
     single = Twist2Controller(twist2_file, drift_correction=3.0)
     teacher = Twist2Teacher(twist2_file, batch=2, drift=3.0)
     sim = G1Sim(G1SimConfig(with_head=False, actuation=single.actuation))
-    env.clip[:] = 0
-    env.frame[:] = 5
-    frame = walk_clip.frame(5, with_bodies=False)
-    for i in range(2):
-        env.sims[i].reset(frame)
-        env._read(i)
+    frame = _start_every_env_at(env, walk_clip, 5)
     state = sim.reset(frame)
     single.reset(state, [frame])
     for k in range(5):
