@@ -103,8 +103,8 @@ def export_groot(src: str | Path, out: str | Path, *, extra_files: dict[str, str
         raise ExportError(f"{out} exists: choose a new folder for the export")
     check = validate_dataset(src)
     if not check.ok:
-        lines = "\n  ".join(check.errors[:10])
-        raise ExportError(f"{src} is not a complete LeRobot v3.0 dataset ({len(check.errors)} problem(s)):\n  {lines}")
+        shown = "; ".join(check.errors[:3]) + ("; ..." if len(check.errors) > 3 else "")
+        raise ExportError(f"{src} is not a complete LeRobot v3.0 dataset ({len(check.errors)} problem(s)): {shown}")
     if not (src / MODALITY_FILE).is_file():
         raise ExportError(f"{src}/{MODALITY_FILE}: missing; Isaac-GR00T's loader needs it (record with --robot.type=omniclone_g1)")
     meta = LeRobotDatasetMetadata("local/export", root=src)

@@ -69,7 +69,7 @@ def test_user_errors_are_one_clear_line(tmp_path, capsys):
     assert main(["teleop", "serve", "--listen", "127.0.0.1:nope"]) == 2
     assert "port 'nope' is not a number" in capsys.readouterr().err
     assert main(["teleop", "serve", "--controller", "nosuch.module:Thing", "--no-log"]) == 2
-    assert "controller 'nosuch.module:Thing' cannot be loaded" in capsys.readouterr().err
+    assert "policy spec 'nosuch.module:Thing' cannot be loaded" in capsys.readouterr().err
     bad_key = tmp_path / "k"
     bad_key.write_text("abc")
     assert main(["teleop", "send", "--key-file", str(bad_key), "--input", "x.npz"]) == 2

@@ -15,7 +15,7 @@ from omniclone.train.task import STUDENT_TASK, TEACHER_TASK  # noqa: E402
 @pytest.fixture(scope="module")
 def teacher_run(walk_file, tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
-    assert main(["train-tracker", "--recipe", str(walk_file), "--stage", "teacher", "--num-envs", "16", "--iterations", "2",
+    assert main(["train-tracker", "--backend", "mjlab", "--recipe", str(walk_file), "--stage", "teacher", "--num-envs", "16", "--iterations", "2",
                  "--save-interval", "1", "--log-root", str(root)]) == 0
     (run,) = list((root / "walk_forward_teacher").iterdir())
     return run
@@ -60,10 +60,10 @@ def test_resume_continues_from_the_last_checkpoint(teacher_run, walk_file, tmp_p
 
 
 def test_cli_refuses_a_student_without_teacher_and_missing_files(walk_file, tmp_path, capsys):
-    assert main(["train-tracker", "--recipe", str(walk_file), "--stage", "student"]) == 2
+    assert main(["train-tracker", "--backend", "mjlab", "--recipe", str(walk_file), "--stage", "student"]) == 2
     assert "--teacher" in capsys.readouterr().err
-    assert main(["train-tracker", "--recipe", str(tmp_path / "nope.yaml")]) == 2
-    assert main(["train-tracker", "--recipe", str(walk_file), "--stage", "student", "--teacher", str(tmp_path / "x.pt")]) == 2
+    assert main(["train-tracker", "--backend", "mjlab", "--recipe", str(tmp_path / "nope.yaml")]) == 2
+    assert main(["train-tracker", "--backend", "mjlab", "--recipe", str(walk_file), "--stage", "student", "--teacher", str(tmp_path / "x.pt")]) == 2
 
 
 def test_tasks_are_registered_with_mjlab():
