@@ -9,7 +9,6 @@ own actuation model, plus what only a benchmark runs:
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
