@@ -1,4 +1,4 @@
-"""`omniclone train-tracker`: train the tracker (MuJoCo C on the CPU: DAgger from a teacher; mjlab + rsl_rl: PPO, DAgger)."""
+"""`omniclone train-tracker`: train the tracker (MuJoCo C on the CPU: DAgger from a teacher, then PPO fine-tuning; mjlab + rsl_rl: PPO, DAgger)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,8 @@ examples:
   omniclone train-tracker --recipe recipes/tracker/cpu.yaml
       (the shipped default: DAgger from TWIST2 on 2 CPU cores, settings in the recipe's training: section;
        --resume outputs/tracker/cpu/<run> continues it)
+  omniclone train-tracker --recipe recipes/tracker/cpu.yaml --stage finetune --init outputs/tracker/cpu/<run>
+      (PPO fine-tuning of that distilled student with the task's rewards, settings in training.finetune)
   omniclone train-tracker --backend mujoco --recipe my_recipe.yaml --teacher twist2:twist2_1017_20k.onnx?drift=3
   omniclone train-tracker --recipe recipes/tracker/omniclone.yaml --stage teacher --num-envs 4096 --device cuda
   omniclone train-tracker --recipe recipes/tracker/omniclone.yaml --stage student \\
@@ -21,8 +23,9 @@ A run directory holds model_<it>.pt checkpoints, teacher.onnx / student.onnx (ex
 save, with metadata), progress.jsonl (one JSON record per iteration) and, on mjlab, tensorboard logs
 (tensorboard --logdir outputs/tracker).
 
-Back-ends: mujoco (the default on the CPU) runs batched MuJoCo C envs on threads and distils a student
-from any teacher spec (twist2:FILE.onnx[?drift=GAIN], tracker:FILE.onnx|.pt); mjlab (MuJoCo Warp, the
+Back-ends: mujoco (the default on the CPU) runs batched MuJoCo C envs on threads, distils a student
+from any teacher spec (twist2:FILE.onnx[?drift=GAIN], tracker:FILE.onnx|.pt) and fine-tunes it by PPO
+(--stage finetune); mjlab (MuJoCo Warp, the
 default with --device cuda, one or many GPUs) runs PPO for the teacher and DAgger for the student.
 """
 
@@ -39,7 +42,10 @@ def register(subparsers) -> None:
     p.add_argument("--recipe", required=True, metavar="YAML|MOTION", help="data recipe (recipes/tracker/*.yaml) or a single motion file")
     p.add_argument("--backend", choices=("mujoco", "mjlab"), help="mujoco: batched MuJoCo C on CPU threads (default on the CPU); "
                    "mjlab: MuJoCo Warp (default with --device cuda); a recipe's training.backend also chooses")
-    p.add_argument("--stage", choices=("teacher", "student"), help="teacher (PPO, mjlab) or student (DAgger); default: the recipe's, else teacher on mjlab, student on mujoco")
+    p.add_argument("--stage", choices=("teacher", "student", "finetune"), help="teacher (PPO, mjlab), student (DAgger) or finetune "
+                   "(PPO on a distilled student, mujoco); default: the recipe's, else teacher on mjlab, student on mujoco")
+    p.add_argument("--init", metavar="RUN|CKPT", help="stage finetune: the distillation run (or its model_*.pt) to start from "
+                   "(default: the recipe's training.finetune.init)")
     p.add_argument("--teacher", metavar="SPEC", help="stage student: on mjlab a teacher checkpoint model_*.pt; on mujoco a teacher spec "
                    "twist2:FILE.onnx[?drift=GAIN] or tracker:FILE.onnx|.pt (default: the recipe's training.teacher)")
     p.add_argument("--num-envs", type=int, help="parallel environments (default: the recipe's, else 64 on mjlab / 128 on mujoco)")

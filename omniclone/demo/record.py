@@ -86,7 +86,9 @@ def record_episodes(clip_path: Path, root: Path, *, episodes: int, seconds: floa
     _prepare_root(root)
     clip = load_motion(clip_path, fps=POLICY_HZ)
     teleop = TimedTeleop(OmniCloneTeleopConfig(source="udp", listen="127.0.0.1:0", first_frame_timeout_s=0))
-    robot = OmniCloneG1(OmniCloneG1Config(camera="render"))
+    # lock-step: simulated time advances one tick per row LeRobot records, so every row is a consecutive 50 Hz tick with
+    # its own camera frame whatever the CPU load (a starved loop records fewer rows in the episode's wall time, none skipped)
+    robot = OmniCloneG1(OmniCloneG1Config(camera="render", sim_clock="lockstep"))
     features = {**hw_to_dataset_features(robot.action_features, "action"),
                 **hw_to_dataset_features(robot.observation_features, "observation")}
     stop = threading.Event()
@@ -163,9 +165,11 @@ def record_episodes(clip_path: Path, root: Path, *, episodes: int, seconds: floa
         "frames_sent": None if send is None else send.frames,
         "send_overruns": None if send is None else send.overruns,
         "robot": {k: robot_stats.get(k) for k in ("controller", "ticks", "deadline_misses", "tick_ms_p50", "tick_ms_p99", "tick_ms_max",
-                                                  "observation_drops", "camera_frames", "camera_dropped", "camera_mean_render_ms",
+                                                  "observations", "observation_drops", "sim_clock", "camera_frames", "camera_dropped", "camera_mean_render_ms",
                                                   "commands_received", "safe_holds", "realtime_priority")},
         "record_wall_s": report.get("record_wall_s"),
+        "loop_hz":  # rows per second of recording wall time (saving included)
+            None if not report.get("record_wall_s") else check.frames / report["record_wall_s"],
     }
 
 

@@ -104,7 +104,8 @@ def build_sections(out: Path, results: dict, timings: dict, config: DemoConfig) 
             f"`omniclone_g1` sim robot driven by its {robot.get('controller')}; LeRobot's record loop wrote the dataset.",
             f"**Dataset** `{rec['root']}`: **{rec['episodes']} episodes, {rec['frames']} frames at {rec['fps']:g} fps** "
             f"(frames per episode {', '.join(map(str, rec['episode_frames']))}; {rec['expected_frames_per_episode']} would be every "
-            f"50 Hz tick of the episode's wall time), task \"{rec['task']}\".",
+            f"50 Hz tick of the episode's wall time; LeRobot's loop recorded {rec['loop_hz'] or 0:.1f} rows per wall-clock second, and the lock-step sim clock "
+            f"gave each row its own consecutive tick), task \"{rec['task']}\".",
             Table(["feature", "dtype", "shape"], feats),
             Table(["teleop stage (per released frame)", "p50", "p99", "max"],
                   [[name, _ms(v.get("p50"), 2), _ms(v.get("p99"), 2), _ms(v.get("max"), 2)] for name, v in lat.items()]),

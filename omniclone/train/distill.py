@@ -23,6 +23,7 @@ import torch
 from omniclone.controller.observations import DEFAULT_FUTURE_OFFSETS, build_observation, student_layout
 from omniclone.embodiment.g1 import NUM_JOINTS
 from omniclone.train.mujoco_env import MujocoEnvConfig, MujocoTrackingEnv
+from omniclone.train.run_progress import RunProgress
 from omniclone.train.teachers import build_teacher
 
 CHECKPOINT_PREFIX = "model_"
@@ -104,7 +105,6 @@ def latest_checkpoint(run_dir: Path) -> Path | None:
 def distill(cfg: DistillConfig, clips: list, weights: np.ndarray | None = None, resume: bool = False, progress: bool = True) -> Path:
     """Run (or continue) a distillation; returns the exported student ONNX path."""
     from tensordict import TensorDict
-    from tqdm import tqdm
 
     run_dir = Path(cfg.run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -141,13 +141,10 @@ def distill(cfg: DistillConfig, clips: list, weights: np.ndarray | None = None, 
     on_reset(np.arange(cfg.num_envs))
     buffer = _Buffer(cfg.buffer_samples, layout.size)
     gen = torch.Generator().manual_seed(cfg.seed + state["iteration"])
-    log = (run_dir / "progress.jsonl").open("a")
-    start_wall = time.time() - state["wall_s"]
-    deadline = time.time() + 60.0 * cfg.max_minutes if cfg.max_minutes > 0 else None
-    bar = tqdm(total=cfg.iterations, initial=state["iteration"], desc="distill", unit="it", disable=not progress)
+    run = RunProgress(run_dir, state, cfg.iterations, cfg.save_interval, cfg.max_minutes, "distill", progress)
     onnx_path = run_dir / "student.onnx"
     try:
-        while state["iteration"] < cfg.iterations:
+        while run.running:
             it = state["iteration"]
             beta = max(0.0, 1.0 - it / max(1, cfg.beta_iterations))
             t0 = time.perf_counter()
@@ -187,28 +184,17 @@ def distill(cfg: DistillConfig, clips: list, weights: np.ndarray | None = None, 
                 losses.append(float(loss.detach()))
             t2 = time.perf_counter()
             samples = cfg.num_envs * cfg.steps_per_env
-            state["iteration"] = it + 1
-            state["samples"] += samples
-            state["wall_s"] = time.time() - start_wall
             record = {
-                "iteration": it + 1, "time": time.time(), "samples": state["samples"], "wall_s": round(state["wall_s"], 1),
                 "env_steps_per_s": samples / max(t1 - t0, 1e-9), "collect_s": t1 - t0, "learn_s": t2 - t1,
                 "loss": float(np.mean(losses)), "beta": beta, "falls": falls, "episodes_ended": ends,
                 "mpjpe_mm": 1000.0 * float(np.mean(mpjpe)),
             }
-            log.write(json.dumps(record) + "\n")
-            log.flush()
-            bar.update(1)
-            bar.set_postfix(loss=f"{record['loss']:.4f}", mpjpe=f"{record['mpjpe_mm']:.0f}mm", falls=falls, sps=f"{record['env_steps_per_s']:.0f}")
-            out_of_time = deadline is not None and time.time() > deadline
-            if state["iteration"] % cfg.save_interval == 0 or state["iteration"] == cfg.iterations or out_of_time:
+            postfix = dict(loss=f"{record['loss']:.4f}", mpjpe=f"{record['mpjpe_mm']:.0f}mm", falls=falls, sps=f"{record['env_steps_per_s']:.0f}")
+            if run.end_iteration(samples, record, postfix):
                 _save(run_dir, model, optimizer, state)
                 onnx_path = export_student(model, layout, teacher, cfg, state, onnx_path)
-            if out_of_time:
-                break
     finally:
-        bar.close()
-        log.close()
+        run.close()
         env.close()
     return onnx_path
 
@@ -221,17 +207,23 @@ def _save(run_dir: Path, model, optimizer, state: dict) -> Path:
 
 def export_student(model, layout, teacher, cfg: DistillConfig, state: dict, path: Path, weights: str = "float32") -> Path:
     """The student as ONNX, with its actuation (the teacher's) and its training budget in the metadata."""
+    training = {
+        "backend": "mujoco", "method": "dagger", "teacher": teacher.description, "iterations": state["iteration"],
+        "samples": state["samples"], "wall_s": round(state["wall_s"], 1), "num_envs": cfg.num_envs,
+        "motion": str(cfg.motion), "randomize": cfg.randomize,
+    }
+    return export_tracker(model, layout, teacher.actuation, training, cfg, path, weights)
+
+
+def export_tracker(model, layout, actuation, training: dict, arch: DistillConfig, path: Path, weights: str = "float32") -> Path:
+    """A student network as ONNX: its layout, actuation model, transformer sizes (`arch`) and `training` record in the metadata."""
     from omniclone.controller.export import export_policy_onnx, policy_metadata
 
     extra = {
-        "training": {
-            "backend": "mujoco", "method": "dagger", "teacher": teacher.description, "iterations": state["iteration"],
-            "samples": state["samples"], "wall_s": round(state["wall_s"], 1), "num_envs": cfg.num_envs,
-            "motion": str(cfg.motion), "randomize": cfg.randomize,
-        },
-        "transformer": {"d_model": cfg.d_model, "ffn_dim": cfg.ffn_dim, "num_heads": cfg.num_heads, "num_layers": cfg.num_layers,
-                        "head_dims": list(cfg.head_dims)},
+        "training": training,
+        "transformer": {"d_model": arch.d_model, "ffn_dim": arch.ffn_dim, "num_heads": arch.num_heads, "num_layers": arch.num_layers,
+                        "head_dims": list(arch.head_dims)},
     }
-    meta = policy_metadata(layout, "transformer", extra, actuation=teacher.actuation)
+    meta = policy_metadata(layout, "transformer", extra, actuation=actuation)
     model.eval()
     return export_policy_onnx(model, path, meta, weights=weights)

@@ -11,7 +11,9 @@ It runs the task of the mjlab back-end on the same definitions:
   - domain randomisation: the paper's ranges and rules (`train.randomization_rules`) on per-env
     models: link masses and inertias, torso CoM, friction, PD gains, armature, action delay and
     noise, random joint torques; and velocity pushes of the pelvis;
-  - terminations: BeyondMimic's anchor height error, and OmniBench's 0.5 m mean body error.
+  - terminations: BeyondMimic's anchor height error, and OmniBench's 0.5 m mean body error;
+  - rewards (`rewards=True`, for PPO): the terms and weights of `train.env_cfg.REWARD_TERMS`, fed by
+    `train.mujoco_rewards` from the arrays below (foot contacts and air times are kept per physics step).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ import torch
 
 from omniclone.controller.observations import DEFAULT_FUTURE_OFFSETS, RobotInputs, ReferenceWindow
 from omniclone.embodiment.actuation import MJLAB_ACTUATION, ActuationModel
-from omniclone.embodiment.bodies import ANCHOR_BODY, TRACKED_BODIES, TRACKED_BODY_INDICES
+from omniclone.embodiment.bodies import ANCHOR_BODY, FEET, TRACKED_BODIES, TRACKED_BODY_INDICES
 from omniclone.embodiment.g1 import EFFORT_LIMIT, NUM_JOINTS
 from omniclone.embodiment.scene import IMU_GYRO_SENSOR, SceneOptions, build_g1_model
 from omniclone.motion.clip import MotionClip
@@ -58,6 +60,7 @@ class MujocoEnvConfig:
     adaptive_share: float = 0.5
     failure_ema: float = 0.01
     terminate_on_tracking_error: bool = True
+    rewards: bool = False  # compute the reward terms each step (PPO); DAgger needs none
     seed: int = 0
 
 
@@ -67,6 +70,9 @@ class StepResult:
     fell: np.ndarray  # (B,) ended by the anchor-height termination
     failed: np.ndarray  # (B,) ended by a fall or the tracking-error rule
     mpjpe: np.ndarray  # (B,) mean tracked-body position error (m) before any reset
+    time_out: np.ndarray | None = None  # (B,) ended by the clip's end or the episode length, not by a failure
+    reward: np.ndarray | None = None  # (B,) weighted reward sum x policy dt (rewards=True)
+    terms: dict[str, np.ndarray] | None = None  # (B,) each term's weighted contribution x dt (rewards=True)
 
 
 class _Library:
@@ -135,6 +141,15 @@ class MujocoTrackingEnv:
         self.cvel = np.zeros((b, len(TRACKED_BODIES), 6))
         self.root_com = np.zeros((b, 3))
         self.gyro = np.zeros((b, 3))
+        self.joint_acc = np.zeros((b, NUM_JOINTS))
+        self.action = np.zeros((b, NUM_JOINTS))  # raw actions of this and the previous policy step (action_rate)
+        self.previous_action = np.zeros((b, NUM_JOINTS))
+        self.targets = np.tile(actuation.default_joint_pos, (b, 1))  # PD targets asked for (before noise)
+        self.foot_contact = np.zeros((b, len(FEET)), dtype=bool)
+        self.air_time = np.zeros((b, len(FEET)))  # s since the foot left the ground (0 in contact)
+        self.last_air_time = np.zeros((b, len(FEET)))  # s of the flight that ended at the latest touch-down
+        self.first_contact = np.zeros((b, len(FEET)), dtype=bool)  # touched down during this policy step
+        self._foot_of_geom, self._floor_geom = self._contact_geoms(m)
         self.clip = np.zeros(b, dtype=np.int64)
         self.frame = np.zeros(b, dtype=np.int64)
         self.steps = np.zeros(b, dtype=np.int64)
@@ -145,6 +160,20 @@ class MujocoTrackingEnv:
         self._pool = ThreadPoolExecutor(max(1, cfg.threads))
         self._chunks = [np.arange(i, b, max(1, cfg.threads)) for i in range(max(1, cfg.threads))]
         self.reset(np.arange(b))
+
+    @staticmethod
+    def _contact_geoms(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+        """Per geom: which foot's subtree it belongs to (-1: none), and whether it is the world's (floor)."""
+        foot = np.full(m.ngeom, -1, dtype=np.int64)
+        roots = [m.body(name).id for name in FEET]
+        for g in range(m.ngeom):
+            b = int(m.geom_bodyid[g])
+            while b > 0:
+                if b in roots:
+                    foot[g] = roots.index(b)
+                    break
+                b = int(m.body_parentid[b])
+        return foot, m.geom_bodyid == 0
 
     # -- randomisation -----------------------------------------------------------------------------
 
@@ -205,6 +234,9 @@ class MujocoTrackingEnv:
                 mujoco.mj_forward(sim.model, d)
             self._read(int(i))
         self.previous_targets[envs] = self.qpos[envs][:, self._jq]
+        self.action[envs] = self.previous_action[envs] = 0.0
+        self.air_time[envs] = self.last_air_time[envs] = 0.0
+        self.first_contact[envs] = False
         if c.randomize:
             self.delay[envs] = dr.sample_delay_substeps(envs.size, dr.ACTION_DELAY_S, dt).numpy().clip(0, self.actuation.decimation - 1)
             self.noise_scale[envs] = dr.sample_noise_scale(envs.size, dr.ACTION_NOISE_RAD).numpy()
@@ -225,27 +257,55 @@ class MujocoTrackingEnv:
         self.cvel[i] = d.cvel[self._bodies]
         self.root_com[i] = d.subtree_com[self._root_body]
         self.gyro[i] = d.sensordata[self._gyro]
+        self.joint_acc[i] = d.qacc[self._jv]
+
+    def _update_contacts(self, i: int, dt: float) -> None:
+        """Foot-floor contact after one physics step; flight times at the physics rate (as mjlab's sensor keeps them)."""
+        d = self.sims[i].data
+        touching = np.zeros(len(FEET), dtype=bool)
+        if d.ncon:
+            g = d.contact.geom[: d.ncon]
+            for a, b in ((0, 1), (1, 0)):
+                foot = self._foot_of_geom[g[:, a]]
+                hit = (foot >= 0) & self._floor_geom[g[:, b]]
+                touching[foot[hit]] = True
+        landed = touching & ~self.foot_contact[i]
+        self.last_air_time[i] = np.where(landed, self.air_time[i], self.last_air_time[i])
+        self.first_contact[i] |= landed
+        self.air_time[i] = np.where(touching, 0.0, self.air_time[i] + dt)
+        self.foot_contact[i] = touching
 
     def _physics(self, chunk: np.ndarray, targets: np.ndarray, torques: np.ndarray | None) -> None:
-        dec = self.actuation.decimation
+        dec, dt = self.actuation.decimation, self.actuation.physics_dt
+        contacts = self.cfg.rewards
         for i in chunk:
             sim = self.sims[i]
             d = sim.data
             if torques is not None:
                 d.qfrc_applied[sim._jv] = torques[i]
             delay = int(self.delay[i])
-            if delay:
-                d.ctrl[sim._jc] = self.previous_targets[i]
-                mujoco.mj_step(sim.model, d, nstep=delay)
-            d.ctrl[sim._jc] = targets[i]
-            mujoco.mj_step(sim.model, d, nstep=dec - delay)
+            self.first_contact[i] = False
+            if contacts:
+                for k in range(dec):
+                    d.ctrl[sim._jc] = self.previous_targets[i] if k < delay else targets[i]
+                    mujoco.mj_step(sim.model, d)
+                    self._update_contacts(i, dt)
+            else:
+                if delay:
+                    d.ctrl[sim._jc] = self.previous_targets[i]
+                    mujoco.mj_step(sim.model, d, nstep=delay)
+                d.ctrl[sim._jc] = targets[i]
+                mujoco.mj_step(sim.model, d, nstep=dec - delay)
             sim._stale = True
             sim._refresh()
             self._read(i)
 
     def step(self, actions: np.ndarray) -> StepResult:
         """Apply raw actions (B, 29) for one policy step, advance the references, terminate and reset."""
-        targets = self.actuation.targets(np.asarray(actions, dtype=np.float64))
+        actions = np.asarray(actions, dtype=np.float64)
+        self.previous_action, self.action = self.action, actions.copy()
+        targets = self.actuation.targets(actions)
+        self.targets = targets
         torques = None
         if self.cfg.randomize:
             targets = targets + dr.action_noise(torch.from_numpy(self.noise_scale), NUM_JOINTS).numpy()
@@ -263,13 +323,19 @@ class MujocoTrackingEnv:
         failed = fell | ((mpjpe > TRACKING_ERROR_M) if self.cfg.terminate_on_tracking_error else False)
         ended = (self.frame >= self.lib.length[self.clip] - 1) | (self.steps >= self.max_steps)
         done = failed | ended
+        reward = terms = None
+        if self.cfg.rewards:
+            from omniclone.train.mujoco_rewards import reward_terms
+
+            terms = reward_terms(self)
+            reward = np.sum(list(terms.values()), axis=0)
         if failed.any():
             bins = sampling.bin_of(torch.from_numpy(self.frame[failed]), torch.from_numpy(self.clip[failed]), self.lib.first_bin, self.bin_frames)
             self.failure_ema = sampling.update_failure_ema(self.failure_ema, bins.clamp(max=self.failure_ema.numel() - 1), self.cfg.failure_ema)
         else:
             self.failure_ema = sampling.update_failure_ema(self.failure_ema, torch.zeros(0, dtype=torch.long), self.cfg.failure_ema)
         self.reset(np.flatnonzero(done))
-        return StepResult(done=done, fell=fell, failed=failed, mpjpe=mpjpe)
+        return StepResult(done=done, fell=fell, failed=failed, mpjpe=mpjpe, time_out=ended & ~failed, reward=reward, terms=terms)
 
     def _push(self) -> None:
         t = self.steps * self.actuation.physics_dt * self.actuation.decimation

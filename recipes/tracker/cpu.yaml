@@ -39,3 +39,14 @@ training:
   buffer_samples: 250000
   beta_iterations: 80
   save_interval: 20
+  # PPO fine-tuning of the distilled student with the task's rewards (train.mujoco_rewards):
+  #   omniclone train-tracker --recipe recipes/tracker/cpu.yaml --stage finetune --init outputs/tracker/cpu/<run>
+  finetune:
+    num_envs: 128
+    iterations: 100000           # the wall-time budget below ends the run
+    max_minutes: 75
+    steps_per_env: 24
+    critic_warmup: 15
+    init_std: 0.15
+    actor_lr: 1.0e-6
+    save_interval: 10
