@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from pathlib import Path
 from typing import Protocol
-from urllib.parse import parse_qsl
 
 import numpy as np
 
@@ -84,23 +83,22 @@ class TrackerTeacher:
         self.last_action = actions.copy()
 
 
-def parse_teacher_spec(spec: str) -> tuple[str, Path, dict[str, str]]:
-    """(kind, file, options) of a teacher spec; a clear error for an unknown kind, option or missing file."""
-    kind, sep, rest = spec.partition(":")
-    if not sep:
-        kind, rest = "tracker", spec
-    path_text, _, query = rest.partition("?")
-    options = dict(parse_qsl(query, strict_parsing=bool(query)))
-    allowed = {"twist2": {"drift", "lookahead"}, "tracker": set()}
-    if kind not in allowed:
+TEACHER_KINDS = ("twist2", "tracker")
+
+
+def parse_teacher_spec(spec: str) -> tuple[str, Path, dict]:
+    """(kind, file, options) of a teacher: a policy spec of `controller.spec` naming twist2 or tracker (a bare file is a tracker)."""
+    from omniclone.controller.spec import ControllerSpecError, parse_controller_spec
+
+    body = spec.partition("?")[0]
+    text = spec if body.partition(":")[0] in TEACHER_KINDS or Path(body).suffix == ".onnx" else f"tracker:{spec}"
+    try:
+        parsed = parse_controller_spec(text)
+    except ControllerSpecError as exc:
+        raise ValueError(f"teacher {spec!r}: {exc}") from None
+    if parsed.kind not in TEACHER_KINDS:
         raise ValueError(f"teacher {spec!r}: expected twist2:FILE.onnx[?drift=G] or tracker:FILE(.onnx|.pt)")
-    unknown = set(options) - allowed[kind]
-    if unknown:
-        raise ValueError(f"teacher {spec!r}: unknown option(s) {sorted(unknown)}; {kind} takes {sorted(allowed[kind]) or 'none'}")
-    path = Path(path_text)
-    if not path.is_file():
-        raise FileNotFoundError(f"teacher {spec!r}: no such file {path}")
-    return kind, path, options
+    return parsed.kind, Path(parsed.path), parsed.options
 
 
 def build_teacher(spec: str, batch: int, work_dir: Path) -> BatchedTeacher:

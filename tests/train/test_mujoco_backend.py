@@ -185,13 +185,16 @@ def test_teacher_specs_are_checked(tmp_path):
 
     f = tmp_path / "t.onnx"
     f.write_bytes(b"")
-    assert parse_teacher_spec(f"twist2:{f}?drift=3") == ("twist2", f, {"drift": "3"})
+    assert parse_teacher_spec(f"twist2:{f}?drift=3") == ("twist2", f, {"drift": 3})
+    assert parse_teacher_spec(str(f)) == ("tracker", f, {})
     with pytest.raises(ValueError, match="unknown option"):
         parse_teacher_spec(f"twist2:{f}?gain=3")
     with pytest.raises(ValueError, match="expected twist2:FILE"):
         parse_teacher_spec(f"holosoma:{f}")
-    with pytest.raises(FileNotFoundError, match="no such file"):
+    with pytest.raises(ValueError, match="no such file"):
         parse_teacher_spec(f"twist2:{tmp_path / 'missing.onnx'}")
+    with pytest.raises(ValueError, match="no such file"):
+        parse_teacher_spec(str(tmp_path / "model_9.pt"))
 
 
 def test_dagger_from_twist2_runs_resumes_and_exports_in_the_teachers_actuation(twist2_file, walk_clip, tmp_path):
