@@ -21,6 +21,7 @@ from tests.helpers import swaying_clip
 KEY = bytes(range(32))
 U64, I64 = 2**64 - 1, 2**63 - 1
 HOG = 0xFFFFFFFE  # a session the fuzz does not use
+PROBE = 0x7E570000  # the directed probes' sessions (this one and the next)
 
 
 class LoggingReceiver(Receiver):
@@ -64,10 +65,21 @@ def _fuzz(rng, frames, key):
     return out
 
 
-# The keyed case fails intermittently on main (one sequence counter stays 0) while it passed on its own
-# branch; open defect, see the closing note of 2026-12-18. It still runs; xfail keeps CI honest about it.
-@pytest.mark.parametrize("key", [None, pytest.param(KEY, marks=pytest.mark.xfail(reason="intermittent on main: a fuzz counter stays 0; open defect", strict=False))],
-                         ids=["loopback-unsigned", "keyed"])
+def _probes(frame, key) -> list[bytes]:
+    """Directed packets after the fuzz: each sequence refusal the test counts happens whatever the random part held
+    (signed, only a third of the fuzz's packets pass the tag check, and one with an extreme sequence number can leave
+    its session unable to jump)."""
+    now = time.monotonic_ns()
+    pkt = lambda session, sequence, t: encode(frame, PacketMeta(session, clock_domain_id(), sequence, t, t, t), key=key)  # noqa: E731
+    return [
+        pkt(PROBE, 1000, now),  # takes the stream (the fuzz's sessions are silent)
+        pkt(PROBE, 1000 + 10**6, now),  # jump
+        pkt(PROBE, 1001, now - 10**15),  # a capture stamp 11 days before its arrival
+        pkt(PROBE + 1, 5, now),  # busy: the probe session holds the stream
+    ]
+
+
+@pytest.mark.parametrize("key", [None, KEY], ids=["loopback-unsigned", "keyed"])
 def test_fuzzed_receiver_accepts_a_valid_sender_within_half_a_second(tmp_path, key):
     clip = swaying_clip(seconds=1.0)
     frames = [clip.frame(i) for i in range(clip.num_frames)]
@@ -89,6 +101,12 @@ def test_fuzzed_receiver_accepts_a_valid_sender_within_half_a_second(tmp_path, k
                 settle(i + 1)
         settle(len(datagrams))
         time.sleep(0.25)  # the fuzz's own sessions fall silent
+        probes = _probes(frames[0], key)
+        for d in probes:
+            raw.sendto(d, addr)
+        settle(len(datagrams) + len(probes))
+        assert [v for _, _, v in rx.log[-len(probes):]] == [seq.ACCEPT, seq.JUMP, "timestamp", seq.BUSY]
+        time.sleep(0.25)  # the probe session falls silent
         fuzzed = len(rx.log)
 
         motion = save_motion(clip, tmp_path / "sway.npz")
