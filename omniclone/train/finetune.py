@@ -79,14 +79,15 @@ def resolve_init(init: str | Path) -> tuple[Path, DistillConfig]:
     return ckpt, DistillConfig(**{k: v for k, v in raw.items() if k in known})
 
 
-def _student_actuation(ckpt: Path):
-    """The actuation model the student was distilled in (its run's exported ONNX metadata)."""
+def _distilled(ckpt: Path):
+    """The actuation model the student was distilled in and its training record (its run's exported ONNX metadata)."""
+    from omniclone.controller.export import read_metadata
     from omniclone.controller.onnx_policy import OnnxPolicy
 
     onnx = ckpt.parent / "student.onnx"
     if not onnx.is_file():
         raise FileNotFoundError(f"{onnx} is missing: the distillation run's student carries its actuation model")
-    return OnnxPolicy(onnx, threads=1).actuation
+    return OnnxPolicy(onnx, threads=1).actuation, dict(read_metadata(onnx).get("training", {}))
 
 
 def build_critic(obs_dim: int, dims: tuple[int, ...]):
@@ -124,7 +125,7 @@ def finetune(cfg: FinetuneConfig, clips: list, weights: np.ndarray | None = None
     run_dir.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(cfg.seed)
     ckpt, arch = resolve_init(cfg.init)
-    actuation = _student_actuation(ckpt)
+    actuation, distilled = _distilled(ckpt)
     actor, layout = build_student(arch)
     actor.load_state_dict(torch.load(ckpt, map_location="cpu", weights_only=False)["model"])
     critic_layout = teacher_layout(tuple(arch.future_offsets))
@@ -132,7 +133,7 @@ def finetune(cfg: FinetuneConfig, clips: list, weights: np.ndarray | None = None
     log_std = torch.nn.Parameter(torch.full((NUM_JOINTS,), math.log(cfg.init_std)))
     actor_opt = torch.optim.Adam([*actor.parameters(), log_std], lr=cfg.actor_lr)
     critic_opt = torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr)
-    state = {"iteration": 0, "samples": 0, "wall_s": 0.0, "init": str(ckpt)}
+    state = {"iteration": 0, "samples": 0, "wall_s": 0.0, "init": str(ckpt), "distilled": distilled}
     if resume:
         saved_path = latest_checkpoint(run_dir)
         if saved_path is None:
@@ -144,7 +145,7 @@ def finetune(cfg: FinetuneConfig, clips: list, weights: np.ndarray | None = None
             log_std.copy_(saved["log_std"])
         actor_opt.load_state_dict(saved["actor_optimizer"])
         critic_opt.load_state_dict(saved["critic_optimizer"])
-        state = saved["state"]
+        state = {"distilled": distilled, **saved["state"]}
     (run_dir / "config.json").write_text(json.dumps({**asdict(cfg), "init_checkpoint": str(ckpt), "student": asdict(arch)}, indent=2, default=list))
 
     env_cfg = MujocoEnvConfig(num_envs=cfg.num_envs, threads=cfg.threads, future_offsets=tuple(arch.future_offsets),
@@ -283,9 +284,10 @@ def _save(run_dir: Path, actor, critic, log_std, actor_opt, critic_opt, state: d
 
 
 def _export(actor, layout, actuation, cfg: FinetuneConfig, arch: DistillConfig, state: dict, path: Path) -> Path:
+    distilled = state.get("distilled", {})
     training = {
-        "backend": "mujoco", "method": "dagger+ppo", "init": state["init"], "distilled_from": arch.teacher,
+        "backend": "mujoco", "method": "dagger+ppo", "teacher": distilled.get("teacher", arch.teacher), "init": state["init"],
         "iterations": state["iteration"], "samples": state["samples"], "wall_s": round(state["wall_s"], 1),
-        "num_envs": cfg.num_envs, "motion": str(cfg.motion), "randomize": cfg.randomize,
+        "num_envs": cfg.num_envs, "motion": str(cfg.motion), "randomize": cfg.randomize, "distillation": distilled,
     }
     return export_tracker(actor, layout, actuation, training, arch, path)

@@ -15,7 +15,8 @@ def test_the_default_tracker_is_a_small_student_inside_the_package():
     meta = read_metadata(path)
     assert meta["kind"] == "student" and meta["architecture"] == "transformer" and meta["weights"] == "int8"
     training = meta["training"]
-    assert training["motion"] == "recipes/tracker/cpu.yaml" and "twist2" in training["teacher"] and training["samples"] > 1_000_000
+    samples = training["samples"] + training.get("distillation", {}).get("samples", 0)  # DAgger, then PPO fine-tuning
+    assert training["motion"] == "recipes/tracker/cpu.yaml" and "twist2" in training["teacher"] and samples > 1_000_000
     assert meta["actuation"]["name"] == "twist2"  # the student runs in its teacher's actuation model
 
 

@@ -74,6 +74,7 @@ def test_finetune_warms_the_critic_first_then_moves_the_actor_resumes_and_export
     assert records[0]["kl"] is None and records[-1]["kl"] is not None and records[-1]["terms"]["body_position"] > 0
     meta = read_metadata(path)
     assert meta["training"]["method"] == "dagger+ppo" and meta["training"]["iterations"] == 3 and meta["training"]["samples"] == 72
+    assert meta["training"]["distillation"]["method"] == "dagger" and "twist2" in meta["training"]["teacher"]
     controller = TrackerController(path)
     assert controller.actuation.same_as(TWIST2_ACTUATION) and controller.layout.tokens[-1] == ("drift", 5)
 
