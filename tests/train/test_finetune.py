@@ -1,8 +1,6 @@
 """PPO fine-tuning of a distilled student on the MuJoCo C back-end: advantages, the critic warm-up, runs, resumes and exports."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -79,9 +77,12 @@ def test_finetune_warms_the_critic_first_then_moves_the_actor_resumes_and_export
     assert controller.actuation.same_as(TWIST2_ACTUATION) and controller.layout.tokens[-1] == ("drift", 5)
 
 
-def test_train_tracker_finetune_needs_a_distilled_init(walk_file, tmp_path):
-    base = [sys.executable, "-m", "omniclone", "train-tracker", "--backend", "mujoco", "--stage", "finetune", "--recipe", str(walk_file)]
-    missing = subprocess.run(base, capture_output=True, text=True, timeout=300)
-    assert missing.returncode == 2 and "--stage finetune needs --init RUN" in missing.stderr and "Traceback" not in missing.stderr
-    empty = subprocess.run([*base, "--init", str(tmp_path / "nothing")], capture_output=True, text=True, timeout=300)
-    assert empty.returncode == 2 and "no such run directory or checkpoint" in empty.stderr
+def test_train_tracker_finetune_needs_a_distilled_init(walk_file, tmp_path, capsys):
+    from omniclone.cli import main
+
+    base = ["train-tracker", "--backend", "mujoco", "--stage", "finetune", "--recipe", str(walk_file), "--log-root", str(tmp_path / "runs")]
+    assert main(base) == 2
+    assert "--stage finetune needs --init RUN" in capsys.readouterr().err
+    assert main([*base, "--init", str(tmp_path / "nothing")]) == 2
+    assert "no such run directory or checkpoint" in capsys.readouterr().err
+    assert not (tmp_path / "runs").exists()  # refused before any run directory was made

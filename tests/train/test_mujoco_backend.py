@@ -1,8 +1,6 @@
 """The MuJoCo C training back-end: the same observations as mjlab and G1Sim, batched TWIST2, DAgger runs and resumes."""
 
 import json
-import subprocess
-import sys
 
 import mujoco
 import numpy as np
@@ -223,8 +221,9 @@ def test_dagger_from_twist2_runs_resumes_and_exports_in_the_teachers_actuation(t
     assert np.all(np.isfinite(action.joint_targets)) and not np.allclose(action.joint_targets, DEFAULT_JOINT_POS)
 
 
-def test_train_tracker_cli_refuses_ppo_on_the_mujoco_backend(walk_file):
-    run = subprocess.run([sys.executable, "-m", "omniclone", "train-tracker", "--backend", "mujoco", "--stage", "teacher", "--recipe", str(walk_file)],
-                         capture_output=True, text=True, timeout=300)
-    assert run.returncode == 2 and "Traceback" not in run.stderr
-    assert "PPO for a privileged teacher runs on --backend mjlab" in run.stderr
+def test_train_tracker_cli_refuses_ppo_on_the_mujoco_backend(walk_file, capsys):
+    from omniclone.cli import main
+
+    assert main(["train-tracker", "--backend", "mujoco", "--stage", "teacher", "--recipe", str(walk_file)]) == 2
+    err = capsys.readouterr().err
+    assert "PPO for a privileged teacher runs on --backend mjlab" in err and err.count("\n") == 1
