@@ -43,7 +43,7 @@ training:
   #   omniclone train-tracker --recipe recipes/tracker/cpu.yaml --stage finetune --init outputs/tracker/cpu/<run>
   finetune:
     num_envs: 128
-    iterations: 210              # the shipped student: the best of iterations 210 / 320 / 422 on OmniBench seed 2 (validation)
+    iterations: 100000           # the wall-time budget below ends the run (the shipped file is the DAgger student: docs/tracker.md)
     max_minutes: 75
     steps_per_env: 24
     critic_warmup: 15
