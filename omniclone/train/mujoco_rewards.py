@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -51,13 +52,15 @@ class RewardInputs:
     first_contact: np.ndarray  # (B, feet) touched down during this policy step
     last_air_time: np.ndarray  # (B, feet) s, the flight that ended at the latest touch-down
 
-    def heading_delta(self) -> np.ndarray:
-        """(B, 4) yaw rotation taking the reference torso's heading to the robot's."""
+    @cached_property
+    def heading(self) -> np.ndarray:
+        """(B, 4) yaw rotation taking the reference torso's heading to the robot's (computed once per `weighted_terms`)."""
         return quat_yaw_only(quat_mul(self.body_quat[:, ANCHOR], quat_conj(self.ref_body_quat[:, ANCHOR])))
 
-    def relative_reference(self) -> tuple[np.ndarray, np.ndarray]:
-        """Reference body positions and orientations re-anchored onto the robot's torso (xy and heading)."""
-        d = self.heading_delta()[:, None, :]
+    @cached_property
+    def relative(self) -> tuple[np.ndarray, np.ndarray]:
+        """Reference body positions and orientations re-anchored onto the robot's torso (xy and heading), once per `weighted_terms`."""
+        d = self.heading[:, None, :]
         anchor = self.body_pos[:, ANCHOR].copy()
         anchor[:, 2] = self.ref_body_pos[:, ANCHOR, 2]
         n = self.ref_body_pos.shape[1]
@@ -89,7 +92,7 @@ def _ids(body_names: tuple[str, ...] | None) -> list[int] | slice:
 
 
 def _turned(x: RewardInputs, v: np.ndarray, ids) -> np.ndarray:
-    d = x.heading_delta()[:, None, :]
+    d = x.heading[:, None, :]
     v = v[:, ids]
     return quat_apply(np.broadcast_to(d, v.shape[:-1] + (4,)), v)
 
@@ -116,9 +119,9 @@ FEEDS: dict[str, Feed] = {
     "body_angular_velocity": lambda x, std, body_names=None: R.bodies_position_error_exp(
         _t(x.ref_body_ang_vel[:, _ids(body_names)]), _t(x.body_ang_vel[:, _ids(body_names)]), std),
     "body_position": lambda x, std, body_names=None: R.bodies_position_error_exp(
-        _t(x.relative_reference()[0][:, _ids(body_names)]), _t(x.body_pos[:, _ids(body_names)]), std),
+        _t(x.relative[0][:, _ids(body_names)]), _t(x.body_pos[:, _ids(body_names)]), std),
     "body_orientation": lambda x, std, body_names=None: R.bodies_orientation_error_exp(
-        _t(x.relative_reference()[1][:, _ids(body_names)]), _t(x.body_quat[:, _ids(body_names)]), std),
+        _t(x.relative[1][:, _ids(body_names)]), _t(x.body_quat[:, _ids(body_names)]), std),
     "ee_linear_velocity": lambda x, std, body_names: R.bodies_position_error_exp(
         _t(_turned(x, x.ref_body_lin_vel, _ids(body_names))), _t(x.body_lin_vel[:, _ids(body_names)]), std),
     "ee_angular_velocity": lambda x, std, body_names: R.bodies_position_error_exp(
@@ -148,6 +151,8 @@ def reward_table() -> dict[str, tuple[float, dict]]:
 def weighted_terms(x: RewardInputs, dt: float, table: dict[str, tuple[float, dict]] | None = None) -> dict[str, np.ndarray]:
     """Each term's weight x value x dt (B,); their sum is the step's reward."""
     table = reward_table() if table is None else table
+    for derived in ("heading", "relative"):  # the body arrays may have changed since the last call
+        x.__dict__.pop(derived, None)
     return {name: (w * dt * FEEDS[name](x, **params)).numpy() for name, (w, params) in table.items()}
 
 
