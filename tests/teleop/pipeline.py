@@ -23,16 +23,18 @@ REALTIME = True  # SCHED_FIFO for the loop thread where permitted (falls back si
 
 
 class RecordingSender(Sender):
-    """A Sender that remembers, per sequence number, the joint angles exactly as the wire carried them."""
+    """A Sender that remembers, per sequence number, the joint angles exactly as the wire carried them and the capture stamp."""
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.joints: dict[int, object] = {}
+        self.captured_ns: dict[int, int] = {}
 
     def send(self, frame, t_capture_ns, t_retargeted_ns=None) -> bytes:
         sequence = self.sequence
         data = super().send(frame, t_capture_ns, t_retargeted_ns)
         self.joints[sequence] = decode(data).frame.joint_pos
+        self.captured_ns[sequence] = t_capture_ns
         return data
 
 
@@ -43,6 +45,12 @@ class Pipeline:
     sent: SendReport
     sender: RecordingSender
     relay: FaultRelay | None
+    first_capture_deadline_ns: int  # the sender's schedule: frame k is due to be captured k periods after this
+
+    def capture_lateness_ns(self) -> dict[int, int]:
+        """Per sequence number, how late the sender captured the frame against its own 50 Hz schedule."""
+        first = min(self.sender.captured_ns)
+        return {s: t - (self.first_capture_deadline_ns + (s - first) * PERIOD_NS) for s, t in self.sender.captured_ns.items()}
 
 
 def run_pipeline(
@@ -79,4 +87,4 @@ def run_pipeline(
     thread.join(timeout=send_s + 10)
     assert "report" in out, "the server loop did not finish"
     sender.close()
-    return Pipeline(server, out["report"], sent, sender, relay)
+    return Pipeline(server, out["report"], sent, sender, relay, start)

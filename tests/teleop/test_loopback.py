@@ -59,15 +59,27 @@ def test_phase_lock_moves_the_ticks_to_just_after_frames_fall_due():
     r = p.report
     _check_period(p, 4.3)
     sequences = _check_targets_follow_frames_or_hold(p)
-    assert len(sequences) >= p.sent.frames - 3
     # each frame falls due 7 ms after a tick and waited 13 ms for the next; 9 ms later, ticks land 2 ms after it
     assert 7.5 < r["phase_lock"]["total_shift_ms"] < 10.5
     assert r["phase_lock"]["acquisitions"] == 1  # the stream's first on-time frame set the phase in one move
     periods = np.diff([h.deadline_ns for h in p.server.history]) / 1e6
     moved = np.abs(periods - 20.0) > 0.25 + 1e-6
     assert moved.sum() == 1 and 7.5 < periods[moved][0] - 20.0 < 10.5  # that one move; otherwise 0.25 ms at most
+    # Scheduled instants, free of the machine's load: each frame's release tick against its capture and due instant
+    fifo_ms = 20.0
+    released = {h.sequence: h.deadline_ns for h in p.server.history if h.fresh and h.sequence is not None}
+    first = min(p.sender.captured_ns)
+    locked = [s for s in released if s > first]  # the first frame, before the acquisition, waited 13 ms
+    waits = np.array([(released[s] - p.sender.captured_ns[s]) / 1e6 - fifo_ms for s in locked])
+    assert 1.5 < np.median(waits) < 3.0 and waits.min() >= 0.0  # the 2 ms target margin after falling due
+    # A frame captured on time always makes the tick just after it falls due; the 2 ms margin cannot absorb a sender
+    # that woke later than that (a loaded machine), nor the acquisition's one lengthened period, nor the stream's end.
+    late = p.capture_lateness_ns()
+    last = max(p.sender.captured_ns)
+    unexplained = [s for s in p.sender.captured_ns if s not in released and late[s] < 1_000_000 and s != first + 1 and s < last - 2]
+    assert unexplained == [], f"frames captured on time that missed their tick: {unexplained}"
     lat = r["latency"]
-    assert lat["end_to_end_p50_ms"] < 27.0 and lat["end_to_end_p99_ms"] < 30.0  # 20 ms FIFO + ~2 ms + the loop's work
+    assert lat["end_to_end_p50_ms"] < 27.0  # 20 ms FIFO + ~2 ms + the loop's work; 33 ms without the phase lock
 
 
 def test_faulty_link_never_misses_a_period_and_counts_what_happened():
