@@ -5,13 +5,19 @@ demo:
 	@scripts/bootstrap.sh
 	.venv/bin/omniclone demo --out outputs/demo
 
+# Two parts: everything but the wall-clock timing checks on TEST_WORKERS processes (whole modules per
+# worker, so module fixtures run once), then the `realtime` checks alone on a quiet machine.
+TEST_WORKERS ?= 2
+
 test:
 	@scripts/bootstrap.sh --extra test
-	OMP_NUM_THREADS=1 .venv/bin/python -m pytest
+	OMP_NUM_THREADS=1 .venv/bin/python -m pytest -m "not realtime" -n $(TEST_WORKERS) --dist loadscope
+	OMP_NUM_THREADS=1 .venv/bin/python -m pytest -m realtime
 
 test-fast:
 	@scripts/bootstrap.sh --extra test
-	OMP_NUM_THREADS=1 .venv/bin/python -m pytest -m "not slow"
+	OMP_NUM_THREADS=1 .venv/bin/python -m pytest -m "not slow and not realtime" -n $(TEST_WORKERS) --dist loadscope
+	OMP_NUM_THREADS=1 .venv/bin/python -m pytest -m "realtime and not slow"
 
 bench:
 	@scripts/bootstrap.sh

@@ -111,10 +111,12 @@ ensure_demo_bvh() {
 PY="$(find_python)"
 UV="$(find_uv)"
 stamp=".venv/.omniclone-sync"
-want="$(cat uv.lock pyproject.toml | sha256sum | cut -c1-16) ${extras[*]:-}"
+want="$(cat uv.lock pyproject.toml | sha256sum | cut -c1-16) bytecode ${extras[*]:-}"
 if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   start=$(date +%s)
-  UV_PROJECT_ENVIRONMENT=.venv "$UV" sync --frozen --python "$PY" "${extras[@]}" --quiet
+  # --compile-bytecode: every process then loads torch and LeRobot from .pyc files, even where
+  # PYTHONDONTWRITEBYTECODE forbids writing them at import (a cold `import torch` compiles ~10 s of source)
+  UV_PROJECT_ENVIRONMENT=.venv "$UV" sync --frozen --compile-bytecode --python "$PY" "${extras[@]}" --quiet
   echo "$want" > "$stamp"
   echo "bootstrap: .venv synced from uv.lock in $(( $(date +%s) - start )) s" >&2
 fi

@@ -26,3 +26,12 @@ def swaying_clip(seconds: float = 2.0, fps: float = 50.0, speed: float = 0.5, ya
     root_quat = rot.yaw_to_quat(yaw_rate * t)
     joint_pos = DEFAULT_JOINT_POS + 0.2 * np.sin(2 * np.pi * t)[:, None] * np.linspace(0.2, 1.0, 29)[None]
     return MotionClip(fps=fps, root_pos=root_pos, root_quat=root_quat, joint_pos=joint_pos, name="sway")
+
+
+def interruptible() -> None:
+    """`preexec_fn` of a child that a test stops with Ctrl-C (SIGINT): a shell starts background jobs with SIGINT
+    ignored and children inherit that, so Python would install no KeyboardInterrupt handler in the child."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+

@@ -8,6 +8,7 @@ never how it moves. Results are cached on disk, keyed by mesh file content and r
 from __future__ import annotations
 
 import hashlib
+import os
 from functools import lru_cache
 from pathlib import Path
 
@@ -43,7 +44,7 @@ def decimated_mesh(path: Path, keep_fraction: float = DEFAULT_KEEP_FRACTION) -> 
         v, f = fast_simplification.simplify(vertices.astype(np.float32), faces, target_reduction=reduction)
         vertices, faces = np.asarray(v, dtype=np.float64), np.asarray(f, dtype=np.int32)
     cached.parent.mkdir(parents=True, exist_ok=True)
-    tmp = cached.with_suffix(".tmp.npz")
+    tmp = cached.with_suffix(f".{os.getpid()}.tmp.npz")  # one per process: concurrent writers never share it
     np.savez(tmp, vertices=vertices, faces=faces)
     tmp.replace(cached)
     return vertices, faces

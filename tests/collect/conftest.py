@@ -53,10 +53,12 @@ def record_and_kill(root: Path, home: Path, *, saved: int = 2, timeout_s: float 
         done = 0
         while time.monotonic() < deadline and proc.poll() is None:
             info = root / "meta" / "info.json"
-            if info.is_file():
+            try:
                 done = json.loads(info.read_text())["total_episodes"]
-                if done >= saved:
-                    break
+            except (FileNotFoundError, json.JSONDecodeError):  # not there yet, or LeRobot is rewriting it in place
+                pass
+            if done >= saved:
+                break
             time.sleep(0.05)
         assert done >= saved, f"lerobot-record did not save {saved} episodes: {proc.stderr.read()[-2000:] if proc.poll() is not None else ''}"
         time.sleep(0.7)  # well inside the next 2 s episode

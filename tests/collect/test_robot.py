@@ -21,6 +21,7 @@ def robot():
     r.disconnect()
 
 
+@pytest.mark.realtime
 def test_control_runs_at_50hz_whatever_the_caller_does(robot):
     ticks0, sim0, wall0 = robot.loop.stats.ticks, robot.backend.sim.time, time.perf_counter()
     for _ in range(8):  # a caller at ~8 Hz

@@ -13,7 +13,9 @@ import pytest
 from omniclone.cli import main
 from omniclone.motion import save_motion
 from omniclone.teleop.latency import DERIVED, STAGES
-from tests.helpers import swaying_clip
+from tests.helpers import interruptible, swaying_clip
+
+pytestmark = pytest.mark.realtime  # wall-clock timing of a loop: runs alone, after the parallel part
 
 
 def _free_port() -> int:
@@ -32,7 +34,7 @@ def test_serve_and_send_processes_with_a_key(tmp_path):
     cli = [sys.executable, "-m", "omniclone.cli", "teleop"]
     serve = subprocess.Popen(
         cli + ["serve", "--listen", f"127.0.0.1:{port}", "--log", str(log), "--key-file", str(key), "--quiet", "--controller", "replay"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=interruptible,
     )
     try:
         banner = serve.stdout.readline()

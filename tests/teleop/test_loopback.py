@@ -9,6 +9,8 @@ from omniclone.teleop.faults import FaultConfig
 from omniclone.teleop.supervisor import SAFE_HOLD, TRACKING, SupervisorConfig
 from tests.teleop.pipeline import PERIOD_NS, run_pipeline
 
+pytestmark = pytest.mark.realtime  # wall-clock timing of a loop: runs alone, after the parallel part
+
 
 def _check_targets_follow_frames_or_hold(p):
     """Every tick's PD targets are either the joints of the frame released at it, or exactly the previous tick's."""
@@ -67,11 +69,13 @@ def test_phase_lock_moves_the_ticks_to_just_after_frames_fall_due():
     assert moved.sum() == 1 and 7.5 < periods[moved][0] - 20.0 < 10.5  # that one move; otherwise 0.25 ms at most
     # Scheduled instants, free of the machine's load: each frame's release tick against its capture and due instant
     fifo_ms = 20.0
-    released = {h.sequence: h.deadline_ns for h in p.server.history if h.fresh and h.sequence is not None}
+    fresh = {h.sequence: h for h in p.server.history if h.fresh and h.sequence is not None}
+    released = {s: h.deadline_ns for s, h in fresh.items()}
     first = min(p.sender.captured_ns)
     locked = [s for s in released if s > first]  # the first frame, before the acquisition, waited 13 ms
     waits = np.array([(released[s] - p.sender.captured_ns[s]) / 1e6 - fifo_ms for s in locked])
-    assert 1.5 < np.median(waits) < 3.0 and waits.min() >= 0.0  # the 2 ms target margin after falling due
+    assert 1.5 < np.median(waits) < 3.0  # the ticks are scheduled 2 ms (the target margin) after frames fall due
+    assert all(fresh[s].woke_ns >= p.sender.captured_ns[s] + fifo_ms * 1e6 for s in fresh)  # never released early
     # A frame captured on time always makes the tick just after it falls due; the 2 ms margin cannot absorb a sender
     # that woke later than that (a loaded machine), nor the acquisition's one lengthened period, nor the stream's end.
     late = p.capture_lateness_ns()

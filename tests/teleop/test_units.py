@@ -105,6 +105,7 @@ def test_fifo_capacity_bounds_the_queue():
     assert buf.tick(0).current is None and buf.counters.empty == 1
 
 
+@pytest.mark.realtime
 def test_fixed_rate_clock_keeps_absolute_deadlines_and_counts_overruns():
     clock = FixedRateClock(100.0)
     ticks = [clock.wait() for _ in range(10)]

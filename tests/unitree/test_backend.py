@@ -22,7 +22,7 @@ from omniclone.unitree.transport import Participant
 from tests.helpers import swaying_clip
 from tests.unitree.conftest import run_50hz, targets, wait_until
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.realtime]
 
 
 def _robot(domain_id: int, **kw) -> UnitreeBackend:
@@ -110,8 +110,11 @@ def test_stand_up_track_and_stop_match_the_sim_backend(domain_id):
           f"{held.min()} to {held.max()} (mean {held.mean():.2f})")
     assert err.max() < 1e-6
     # It tracks (PD lag only): at the bridge step each target arrived, the joints are near the reference.
-    arrived = np.array([log.command_seq.index(first_track + j) for j in range(50, 250)])
-    assert np.abs(np.array([q[7:36] for q in np.array(log.qpos)[arrived]]) - clip.joint_pos[50:250]).mean() < 0.1
+    # (a target that a late physics step of the bridge never applied, superseded by the next one, is left out)
+    applied = [j for j in range(50, 250) if first_track + j in log.command_seq]
+    assert len(applied) >= 190
+    arrived = np.array([log.command_seq.index(first_track + j) for j in applied])
+    assert np.abs(np.array([q[7:36] for q in np.array(log.qpos)[arrived]]) - clip.joint_pos[applied]).mean() < 0.1
     # And the robot saw the bridge's states: each state it read is one the bridge published (float32 on the wire).
     published = np.array([q[7:36] for q in log.qpos]).astype(np.float32)
     for state in states[::25]:

@@ -12,9 +12,10 @@ import pytest
 
 from omniclone.unitree.bridge import BridgeConfig, SimBridge
 from omniclone.unitree.lowlevel import is_damping
+from tests.helpers import interruptible
 from tests.unitree.conftest import wait_until
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.realtime]
 
 ROBOT = textwrap.dedent(
     """
@@ -41,7 +42,7 @@ def _start_robot(bridge: SimBridge) -> subprocess.Popen:
     """The robot process, tracking (the bridge applies its commands)."""
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen([sys.executable, "-c", ROBOT, str(bridge.config.domain_id)], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, env=env)
+                            stderr=subprocess.STDOUT, text=True, env=env, preexec_fn=interruptible)
     assert proc.stdout.readline().strip() == "tracking"
     assert wait_until(lambda: bridge.mode == "command", 2.0)
     return proc

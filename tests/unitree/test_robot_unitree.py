@@ -13,6 +13,8 @@ from omniclone.embodiment import DEFAULT_JOINT_POS
 from omniclone.unitree.bridge import BridgeConfig, SimBridge
 from omniclone.unitree.config import UnitreeBackendConfig
 
+pytestmark = pytest.mark.realtime  # wall-clock timing of a loop: runs alone, after the parallel part
+
 
 def _config(domain_id: int, **unitree) -> OmniCloneG1Config:
     return OmniCloneG1Config(

@@ -2,7 +2,11 @@
 
 import json
 
+import pytest
+
 from omniclone.cli import main
+
+pytestmark = pytest.mark.realtime  # wall-clock timing of a loop: runs alone, after the parallel part
 
 
 def test_unknown_interface_is_a_clear_error(capsys):
