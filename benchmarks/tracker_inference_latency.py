@@ -28,6 +28,7 @@ from omniclone.sim import G1Sim, G1SimConfig  # noqa: E402
 from omniclone.train.evaluate import build_policy_model  # noqa: E402
 
 GOAL_P99_MS = 1.0
+GOAL_ACT_P99_MS = 1.5  # the whole TrackerController.act (tracker issue)
 RUNS = 3000
 
 
@@ -59,7 +60,7 @@ def main() -> None:
         layout = layout_for(kind)
         path = export_policy_onnx(model, tmp / f"{kind}_{arch}_{weights}.onnx", policy_metadata(layout, arch), weights=weights)
         rows.append((name, count_parameters(model), path, *timed(path, rng)))
-    rows.append((f"shipped default tracker (`student.onnx`, weights {read_metadata(shipped)['weights']})", rows[0][1], shipped, *timed(shipped, rng)))
+    rows.append((f"shipped default tracker (`student.onnx`, weights {read_metadata(shipped)['weights']})", onnx_parameters(shipped), shipped, *timed(shipped, rng)))
     controller = TrackerController(shipped)
     clip = _standing_clip()
     state = G1Sim(G1SimConfig(with_head=False)).reset(clip.frame(0))
@@ -74,7 +75,8 @@ def main() -> None:
     for name, n, path, p50, p99 in rows:
         goal = f"<= {GOAL_P99_MS:g} ms: {verdict(p99, GOAL_P99_MS, higher_is_better=False)}" if "student" in name else "-"
         lines.append(f"| {name} | {n / 1e6:.2f} M | {path.stat().st_size / 1e6:.1f} MB | {p50:.3f} ms | {p99:.3f} ms | {goal} |")
-    lines.append(f"| `TrackerController.act`, shipped student (reference FK + observation + policy) | | | {c50:.3f} ms | {c99:.3f} ms | - |")
+    lines.append(f"| `TrackerController.act`, shipped student (reference FK + observation + policy) | | | {c50:.3f} ms | {c99:.3f} ms | "
+                 f"<= {GOAL_ACT_P99_MS:g} ms: {verdict(c99, GOAL_ACT_P99_MS, higher_is_better=False)} |")
     body = "\n".join(lines) + (
         "\n\nonnxruntime CPU provider, `intra_op_num_threads=1`, sequential execution, OMP_NUM_THREADS=1; "
         f"{RUNS} calls after 200 warm-up calls. The MLP variant (512-256-128, ELU) reads the same student observation. "
@@ -82,6 +84,13 @@ def main() -> None:
         "when it loads the file, so the same float32 graph runs. p99 moves with the load of this shared machine."
     )
     write_section("tracker_inference_latency", "Tracker policy latency (batch 1, one core)", body)
+
+
+def onnx_parameters(path: Path) -> int:
+    """Number of weights stored in an ONNX file (its initializers; int8 scales and zero points included)."""
+    import onnx
+
+    return sum(int(np.prod(t.dims)) for t in onnx.load(str(path)).graph.initializer)
 
 
 def timed(path: Path, rng: np.random.Generator) -> tuple[float, float]:

@@ -81,8 +81,8 @@ class ReferenceWindow:
     root_lin_vel: Array  # (B, F, 3)
     body_pos: Array  # (B, F, 14, 3) key bodies
     body_quat: Array  # (B, F, 14, 4)
-    body_lin_vel: Array  # (B, 14, 3) key bodies at the current frame
-    body_ang_vel: Array  # (B, 14, 3)
+    body_lin_vel: Array | None = None  # (B, 14, 3) key bodies at the current frame (the teacher's `ref_bodies` token)
+    body_ang_vel: Array | None = None  # (B, 14, 3)
 
 
 @dataclass(frozen=True)
@@ -184,24 +184,24 @@ def reference_body_token(robot: RobotInputs, ref: ReferenceWindow) -> Array:
 
 def student_reference_token(ref: ReferenceWindow) -> Array:
     """(B, F*129): reference key-body poses and root velocity in the heading frame of the reference's current root."""
-    heading = am.yaw_quat(ref.root_quat[:, 0])  # (B, 4)
+    to_heading = am.heading_inverse_matrix(*am.heading_cos_sin(ref.root_quat[:, 0]))  # (B, 3, 3)
     root0 = ref.root_pos[:, 0]
     origin = am.stack([root0[..., 0], root0[..., 1], root0[..., 2] * 0.0])  # on the floor below the root
-    h = heading[:, None, None, :]
-    pos = am.quat_apply_inverse(h, ref.body_pos - origin[:, None, None, :])
-    ori = am.quat_to_6d(am.quat_mul(am.quat_conj(h), ref.body_quat))
+    m = to_heading[:, None, None]
+    pos = am.matvec(m, ref.body_pos - origin[:, None, None, :])
+    columns = am.quat_to_6d(ref.body_quat).reshape(tuple(ref.body_quat.shape[:-1]) + (3, 2))  # R[:, :2] of each link
+    ori = (m @ columns).reshape(tuple(ref.body_quat.shape[:-1]) + (6,))
     per_frame = am.flatten_from(am.cat([pos, ori]), -2)  # (B, F, 126)
-    vel = am.quat_apply_inverse(heading[:, None, :], ref.root_lin_vel)  # (B, F, 3)
+    vel = am.matvec(to_heading[:, None], ref.root_lin_vel)  # (B, F, 3)
     return am.flatten_from(am.cat([per_frame, vel]), -2)
 
 
 def drift_token(robot: RobotInputs, ref: ReferenceWindow) -> Array:
     """(B, 5): the reference's current root relative to the robot's root in the robot's heading frame, heading error (sin, cos)."""
-    heading = am.yaw_quat(robot.root_quat)
-    offset = am.quat_apply_inverse(heading, ref.root_pos[:, 0] - robot.root_pos)
-    rel = am.quat_mul(am.quat_conj(heading), am.yaw_quat(ref.root_quat[:, 0]))  # pure yaw (w, 0, 0, z)
-    w, z = rel[..., 0], rel[..., 3]
-    return am.cat([offset, am.stack([2.0 * w * z, 1.0 - 2.0 * z * z])])
+    c, s = am.heading_cos_sin(robot.root_quat)
+    offset = am.matvec(am.heading_inverse_matrix(c, s), ref.root_pos[:, 0] - robot.root_pos)
+    cr, sr = am.heading_cos_sin(ref.root_quat[:, 0])
+    return am.cat([offset, am.stack([sr * c - cr * s, cr * c + sr * s])])  # sin, cos of (reference - robot) heading
 
 
 _TOKENS = {
@@ -284,31 +284,33 @@ def complete_bodies(frames: list[ReferenceFrame]) -> list[ReferenceFrame]:
     return [done.get(id(f), f) for f in frames]
 
 
-def reference_window(reference: list[ReferenceFrame], future_offsets: tuple[int, ...]) -> ReferenceWindow:
-    """A batch of one from a controller's reference list ([0] now, [k] k steps ahead; short lists repeat their last frame)."""
+def reference_window(reference: list[ReferenceFrame], future_offsets: tuple[int, ...], body_velocity: bool = True) -> ReferenceWindow:
+    """A batch of one from a controller's reference list ([0] now, [k] k steps ahead; short lists repeat their last frame).
+
+    `body_velocity=False` leaves out the current key-body velocities (only the teacher's `ref_bodies` reads them)."""
     if not reference:
         raise ValueError("the reference window is empty: at least the current frame is needed")
     picks = sorted({min(k, len(reference) - 1) for k in (*future_offsets, 0, 1)})
     completed = dict(zip(picks, complete_bodies([reference[i] for i in picks])))
     frames = [completed[min(k, len(reference) - 1)] for k in future_offsets]
     idx = TRACKED_BODY_INDICES
-    body_pos = np.stack([np.asarray(f.body_pos)[idx] for f in frames])
-    body_quat = np.stack([np.asarray(f.body_quat)[idx] for f in frames])
-    now = completed[0]
-    if now.body_lin_vel is not None and now.body_ang_vel is not None:
-        lin, ang = np.asarray(now.body_lin_vel)[idx], np.asarray(now.body_ang_vel)[idx]
-    else:
-        lin, ang = _finite_difference_body_velocity(now, completed.get(1), idx)
+    lin = ang = None
+    if body_velocity:
+        now = completed[0]
+        if now.body_lin_vel is not None and now.body_ang_vel is not None:
+            lin, ang = np.asarray(now.body_lin_vel)[idx][None], np.asarray(now.body_ang_vel)[idx][None]
+        else:
+            lin, ang = (v[None] for v in _finite_difference_body_velocity(now, completed.get(1), idx))
     return ReferenceWindow(
         joint_pos=np.stack([f.joint_pos for f in frames])[None],
         joint_vel=np.stack([f.joint_vel for f in frames])[None],
         root_pos=np.stack([f.root_pos for f in frames])[None],
         root_quat=np.stack([f.root_quat for f in frames])[None],
         root_lin_vel=np.stack([f.root_lin_vel for f in frames])[None],
-        body_pos=body_pos[None],
-        body_quat=body_quat[None],
-        body_lin_vel=lin[None],
-        body_ang_vel=ang[None],
+        body_pos=np.stack([f.body_pos for f in frames])[None][:, :, idx],
+        body_quat=np.stack([f.body_quat for f in frames])[None][:, :, idx],
+        body_lin_vel=lin,
+        body_ang_vel=ang,
     )
 
 
@@ -328,6 +330,6 @@ def observation_from_state(
 ) -> np.ndarray:
     """The observation (layout.size,) float32 of one robot state, as the ONNX policy takes it."""
     robot = robot_inputs_from_state(state, privileged=layout.kind == "teacher")
-    ref = reference_window(reference, layout.future_offsets)
+    ref = reference_window(reference, layout.future_offsets, body_velocity=any(name == "ref_bodies" for name, _ in layout.tokens))
     obs = build_observation(layout, robot, ref, np.asarray(last_action, dtype=np.float64)[None])
     return obs[0].astype(np.float32)

@@ -36,10 +36,10 @@ def _to_torch(x):
     return type(x)(**{k: torch.tensor(v, dtype=torch.float32) for k, v in vars(x).items()})
 
 
-@pytest.mark.parametrize("kind", ["teacher", "student"])
-def test_numpy_and_torch_builders_agree(rng, kind):
+@pytest.mark.parametrize("kind, drift", [("teacher", False), ("student", False), ("student", True)])
+def test_numpy_and_torch_builders_agree(rng, kind, drift):
     robot, ref, last = _random_inputs(rng)
-    layout = O.layout_for(kind)
+    layout = O.layout_for(kind, drift=drift)
     a = O.build_observation(layout, robot, ref, last)
     b = O.build_observation(layout, _to_torch(robot), _to_torch(ref), torch.tensor(last, dtype=torch.float32)).numpy()
     assert a.shape == b.shape == (3, layout.size)
@@ -61,6 +61,13 @@ def test_arraymath_matches_the_numpy_rotation_module(rng):
     np.testing.assert_allclose(am.gravity_in_frame(q), rot.gravity_in_frame(q), atol=1e-12)
     np.testing.assert_allclose(rot.quat_canonical(am.yaw_quat(q)), rot.quat_canonical(rot.quat_yaw_only(q)), atol=1e-8)
     np.testing.assert_allclose(am.quat_to_6d(q), rot.quat_to_matrix(q)[..., :2].reshape(-1, 6), atol=1e-12)
+    # the heading frame: cos/sin of the yaw, and its rotation equal to undoing the yaw quaternion
+    c, s = am.heading_cos_sin(q)
+    yaw = rot.quat_yaw(q)
+    np.testing.assert_allclose(np.stack([c, s], -1), np.stack([np.cos(yaw), np.sin(yaw)], -1), atol=1e-12)
+    np.testing.assert_allclose(am.matvec(am.heading_inverse_matrix(c, s), v), rot.quat_apply_inverse(rot.quat_yaw_only(q), v), atol=1e-9)
+    pitched_up = np.array([np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0])  # facing straight up: no heading
+    assert np.allclose(am.heading_cos_sin(pitched_up), (1.0, 0.0))
 
 
 def test_proprio_of_the_upright_default_pose_has_gravity_down_and_zero_offsets():
