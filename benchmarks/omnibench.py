@@ -43,6 +43,19 @@ def load_average() -> str:
         return "n/a"
 
 
+def root_relative_against(table: dict, ours: str, theirs: str | None) -> str:
+    """The tracker issue's check: our root-relative MPJPE <= TWIST2's on every stratum where both succeed."""
+    if theirs is None or ours not in table:
+        return "(TWIST2 not run: its root-relative comparison is left out.)"
+    both = [k for k in table[ours] if k != OVERALL and k in table[theirs]
+            and table[ours][k].mpjpe_root_mm is not None and table[theirs][k].mpjpe_root_mm is not None]
+    worse = [f"{k} ({table[ours][k].mpjpe_root_mm:.1f} vs {table[theirs][k].mpjpe_root_mm:.1f} mm)" for k in both
+             if table[ours][k].mpjpe_root_mm > table[theirs][k].mpjpe_root_mm]
+    goal = "met" if not worse else "**missed**"
+    return (f"Root-relative MPJPE of `{ours}` <= `{theirs}` on every stratum where both succeed: {goal} "
+            f"({len(both) - len(worse)} of {len(both)} strata)" + (f"; higher on {', '.join(worse)}." if worse else "."))
+
+
 def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="omnibench_"))
     try:
@@ -104,6 +117,12 @@ def main() -> None:
                 "",
                 f"The paper reports TWIST2 at {PAPER_TWIST2_MPJPE_MM[0]}-{PAPER_TWIST2_MPJPE_MM[1]} mm MPJPE across its 18 strata "
                 "(its suite, its simulator); the rows above are TWIST2 on this procedural suite in G1Sim.",
+                "",
+                "Per stratum, SR (%) | root-relative MPJPE (mm):",
+                "",
+                paper_layout_table(table, metric="mpjpe_root_mm"),
+                "",
+                root_relative_against(table, "default", next((n for n in table if n.startswith("twist2")), None)),
             ]
         )
         write_section("omnibench", "OmniBench: suite build and full runs", body)

@@ -9,10 +9,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 UV_VERSION="0.13.8"
-extras=()
+extra_names=()
 while [ $# -gt 0 ]; do
   case "$1" in
-    --extra) extras+=(--extra "$2"); shift 2 ;;
+    --extra) extra_names+=("$2"); shift 2 ;;
     *) echo "bootstrap: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -110,14 +110,25 @@ ensure_demo_bvh() {
 
 PY="$(find_python)"
 UV="$(find_uv)"
+# The stamp holds the lock's hash and the extras installed. Syncing is exact (it removes what the lock
+# does not ask for), so extras installed earlier are kept: `make demo` after `make test` keeps pytest.
 stamp=".venv/.omniclone-sync"
-want="$(cat uv.lock pyproject.toml | sha256sum | cut -c1-16) bytecode ${extras[*]:-}"
-if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+lock="$(cat uv.lock pyproject.toml | sha256sum | cut -c1-16)-bytecode"
+have_lock="" have_extras=""
+[ -f "$stamp" ] && read -r have_lock have_extras < "$stamp" || true
+installed=()
+for e in $have_extras; do [[ "$e" =~ ^[a-z0-9][a-z0-9-]*$ && "$e" != bytecode ]] && installed+=("$e"); done  # (older stamps: "HASH bytecode --extra X")
+all=$(printf '%s\n' "${installed[@]}" "${extra_names[@]}" | sed '/^$/d' | sort -u | tr '\n' ' ')
+missing=0
+for e in "${extra_names[@]}"; do case " ${installed[*]} " in *" $e "*) ;; *) missing=1 ;; esac; done
+if [ ! -x .venv/bin/python ] || [ "$have_lock" != "$lock" ] || [ "$missing" = 1 ]; then
   start=$(date +%s)
+  sync_extras=()
+  for e in $all; do sync_extras+=(--extra "$e"); done
   # --compile-bytecode: every process then loads torch and LeRobot from .pyc files, even where
   # PYTHONDONTWRITEBYTECODE forbids writing them at import (a cold `import torch` compiles ~10 s of source)
-  UV_PROJECT_ENVIRONMENT=.venv "$UV" sync --frozen --compile-bytecode --python "$PY" "${extras[@]}" --quiet
-  echo "$want" > "$stamp"
+  UV_PROJECT_ENVIRONMENT=.venv "$UV" sync --frozen --compile-bytecode --python "$PY" "${sync_extras[@]}" --quiet
+  echo "$lock $all" > "$stamp"
   echo "bootstrap: .venv synced from uv.lock in $(( $(date +%s) - start )) s" >&2
 fi
 ensure_osmesa

@@ -149,7 +149,7 @@ class OmniCloneG1(Robot):
         lockstep = self.lockstep
         self.samples = SampleQueue(max_backlog=cfg.max_observation_backlog, lockstep=lockstep)
         self.loop = ControlLoop(
-            self.backend, controller, self.commands, TargetLimits(), self.samples, realtime=True, priority=cfg.control_thread_priority,
+            self.backend, controller, self.commands, TargetLimits(actuation=actuation_of(controller)), self.samples, realtime=True, priority=cfg.control_thread_priority,
             lockstep=lockstep,
         )
         self._t0 = time.perf_counter()

@@ -21,7 +21,7 @@ from omniclone.collect.commands import CommandBuffer, HoldPolicy
 from omniclone.collect.controllers import make_controller
 from omniclone.collect.layout import GROUPS, STATE_DIM, command_from_vector, state_vector
 from omniclone.collect.safety import TargetLimits, Targets
-from omniclone.collect.sim_backend import FirstOrderHands
+from omniclone.collect.sim_backend import FALL_HEIGHT_M, FirstOrderHands
 from omniclone.embodiment.actuation import actuation_of
 from omniclone.embodiment.bodies import FEET
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, DEFAULT_ROOT_HEIGHT
@@ -31,7 +31,6 @@ from omniclone.motion.frame import ReferenceFrame
 from omniclone.sim.g1sim import G1Sim, G1SimConfig
 
 MAX_LAG_TICKS = 25
-FALL_HEIGHT_M = 0.45  # pelvis below this: the replayed robot is on the floor
 
 
 class ReplayError(RuntimeError):
@@ -114,7 +113,7 @@ def replay_episode(root: str | Path, episode: int, *, controller: str = "auto", 
     hands = FirstOrderHands(0.1)
     hands.pos = first[h0:h1].copy()
     commands = CommandBuffer(HoldPolicy(timeout_s=np.inf, hold_blend_s=0.0, engage_blend_s=0.0))
-    limits = TargetLimits()
+    limits = TargetLimits(actuation=actuation_of(ctrl))
     writer = None
     if video is not None:
         from omniclone.embodiment import head as H

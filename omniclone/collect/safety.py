@@ -7,7 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from omniclone.embodiment import head as H
-from omniclone.embodiment.g1 import EFFORT_LIMIT, KP, joint_limits
+from omniclone.embodiment.actuation import MJLAB_ACTUATION, ActuationModel
+from omniclone.embodiment.g1 import joint_limits
 from omniclone.embodiment.hands import HAND_LOWER, HAND_UPPER
 
 
@@ -38,15 +39,16 @@ class TargetLimits:
     """Clamp PD targets into the joint range, then to what the motor torque can reach.
 
     Torque: a position target q* commands kp (q* - q) at standstill, so q* is held within
-    q +- effort_limit / kp — the PD torque never asks for more than the motor's rated effort.
+    q +- torque_limit / kp of the controller's actuation model (its gains and limits, which the robot's
+    PD runs) — the PD torque never asks for more than that model's torque limit.
     """
 
-    def __init__(self, margin: float = 0.0) -> None:
+    def __init__(self, margin: float = 0.0, actuation: ActuationModel = MJLAB_ACTUATION) -> None:
         lim = joint_limits()
         span = lim.upper - lim.lower
         self.lower = lim.lower + margin * span
         self.upper = lim.upper - margin * span
-        self.torque_span = EFFORT_LIMIT / KP
+        self.torque_span = actuation.torque_limit / actuation.kp
 
     def apply(self, targets: Targets, joint_pos: np.ndarray) -> tuple[Targets, LimitReport]:
         report = LimitReport()

@@ -48,6 +48,8 @@ from omniclone.motion.frame import ReferenceFrame
 from omniclone.sim.g1sim import G1Sim, G1SimConfig
 from omniclone.sim.render_process import RenderProcess
 
+FALL_HEIGHT_M = 0.45  # pelvis below this: the simulated robot is on the floor (a fall, in stats and replays)
+
 CAMERA_MODES: tuple[str, ...] = ("render", "synthetic", "none")
 SIM_CLOCKS: tuple[str, ...] = ("wall", "lockstep")  # see OmniCloneG1Config.sim_clock
 
@@ -120,6 +122,9 @@ class SimBackend:
         self.render_seconds = 0.0
         self.render_pid: int | None = None  # the render worker process, while it runs
         self.frames = 0
+        self.pelvis_height_min = float("inf")  # lowest pelvis height of the session (m)
+        self.fall_times: list[float] = []  # sim time of every drop below FALL_HEIGHT_M (re-armed once back up)
+        self._down = False
         self.capture_times: list[float] = []  # robot-clock time of every capture, in order
         self.delivered: list[tuple[int, float]] = []  # (capture index, time) of every frame that reached `camera`
 
@@ -172,6 +177,14 @@ class SimBackend:
             self.sim.step(targets.joints, targets.head)
             self._maybe_capture()
         self.hands.step(targets.hands, POLICY_DT)
+        self._watch_for_falls()
+
+    def _watch_for_falls(self) -> None:
+        z = float(self.sim.data.qpos[2])
+        self.pelvis_height_min = min(self.pelvis_height_min, z)
+        if z < FALL_HEIGHT_M and not self._down:
+            self.fall_times.append(self.sim.time)
+        self._down = z < FALL_HEIGHT_M
 
     def reset_pose(self, frame: ReferenceFrame | None = None) -> None:
         """Put the robot into `frame` (None: the default standing pose), at rest, one control period later."""
@@ -194,6 +207,9 @@ class SimBackend:
             "camera_dropped": self._capture.dropped,
             "camera_mean_render_ms": 1e3 * self.render_seconds / self.frames if self.frames else None,
             "camera_error": repr(self._camera_error) if self._camera_error else None,
+            "pelvis_height_min_m": round(self.pelvis_height_min, 4) if self.pelvis_height_min != float("inf") else None,
+            "falls": len(self.fall_times),  # drops of the pelvis below FALL_HEIGHT_M
+            "fall_times_s": [round(t, 3) for t in self.fall_times],
         }
 
     # -- camera -------------------------------------------------------------------------------------

@@ -34,6 +34,9 @@ def register(subparsers) -> None:
                         help="head-camera size ACT trains and runs at (default %(default)s: a downscaled copy of the episodes, "
                         "so a CPU keeps up with 16-step chunks; 'native': the recorded 480x640)")
     parser.add_argument("--serve-seconds", type=float, default=d.serve_seconds, help=f"seconds of closed-loop serving (default {d.serve_seconds:g})")
+    parser.add_argument("--rollout-seconds", type=float, default=None,
+                        help="seconds of the report's video of the default tracker following the retargeted clip in physics "
+                        "(default: the whole clip)")
     parser.add_argument("--serve-chunk", type=int, default=d.serve_chunk, help=f"vla-serve --chunk (default {d.serve_chunk})")
     parser.add_argument("--serve-exec", type=int, default=d.serve_exec, help=f"vla-serve --exec (default {d.serve_exec})")
     parser.add_argument("--bench-clips-per-stratum", type=int, default=d.bench_clips_per_stratum,
@@ -56,7 +59,7 @@ def config_from_args(args: argparse.Namespace) -> DemoConfig:
     skip = frozenset(s.strip() for item in args.skip for s in item.split(",") if s.strip())
     return DemoConfig(out=Path(args.out), bvh=Path(args.bvh) if args.bvh else None, episodes=args.episodes,
                       episode_seconds=args.episode_seconds, act_steps=args.act_steps, act_batch_size=args.act_batch_size,
-                      act_image_size=size, serve_seconds=args.serve_seconds, serve_chunk=args.serve_chunk,
+                      act_image_size=size, serve_seconds=args.serve_seconds, rollout_seconds=args.rollout_seconds, serve_chunk=args.serve_chunk,
                       serve_exec=args.serve_exec, bench_clips_per_stratum=args.bench_clips_per_stratum, skip=skip)
 
 

@@ -28,6 +28,7 @@ class DemoConfig:
     act_batch_size: int = 4
     act_image_size: tuple[int, int] | None = (120, 160)  # camera frames ACT trains on (H, W); None: as recorded (480x640)
     serve_seconds: float = 6.0
+    rollout_seconds: float | None = None  # the report's tracker video: None follows the whole retargeted clip
     serve_chunk: int = 16
     serve_exec: int = 8
     bench_clips_per_stratum: int = 3
@@ -45,6 +46,8 @@ class DemoConfig:
         for name, value in positive.items():
             if not value > 0:
                 raise DemoInputError(f"{name} must be positive, got {value}")
+        if self.rollout_seconds is not None and not self.rollout_seconds > 0:
+            raise DemoInputError(f"--rollout-seconds must be positive, got {self.rollout_seconds}")
         if self.episode_seconds < 2.0:
             raise DemoInputError(f"--episode-seconds must be at least 2 (the robot blends into the stream over 1 s), got {self.episode_seconds}")
         if self.serve_exec > self.serve_chunk:

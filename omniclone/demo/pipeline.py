@@ -183,7 +183,7 @@ class Demo:
 
         retargeted = self._need("retarget", "report")
         with _progress("render") as progress:
-            rollout = tracker_rollout(Path(retargeted["clip"]), self.out / "media", seconds=self.config.episode_seconds, progress=progress)
+            rollout = tracker_rollout(Path(retargeted["clip"]), self.out / "media", seconds=self.config.rollout_seconds or float("inf"), progress=progress)
         self.results["rollout"] = rollout
         self._save("rollout", rollout)
         timings = dict(self.timings)

@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 import torch
 
+from omniclone.bench.metrics import FALL_ANCHOR_HEIGHT_ERROR
 from omniclone.controller.observations import DEFAULT_FUTURE_OFFSETS, RobotInputs, ReferenceWindow
 from omniclone.embodiment.actuation import MJLAB_ACTUATION, ActuationModel
 from omniclone.embodiment.bodies import ANCHOR_BODY, FEET, TRACKED_BODIES, TRACKED_BODY_INDICES
@@ -39,7 +40,6 @@ from omniclone.train import randomization_rules as dr
 from omniclone.train import sampling
 
 ANCHOR_TRACKED = TRACKED_BODIES.index(ANCHOR_BODY)
-FALL_HEIGHT_ERROR_M = 0.25  # BeyondMimic's anchor height termination (OmniBench's fall)
 TRACKING_ERROR_M = 0.5  # OmniBench's failure: mean tracked-body position error
 
 
@@ -319,7 +319,7 @@ class MujocoTrackingEnv:
         g = self.lib.start[self.clip] + self.frame
         err = np.linalg.norm(self.xpos - self.lib.body_pos[g], axis=-1)
         mpjpe = err.mean(-1)
-        fell = np.abs(self.xpos[:, ANCHOR_TRACKED, 2] - self.lib.body_pos[g, ANCHOR_TRACKED, 2]) > FALL_HEIGHT_ERROR_M
+        fell = np.abs(self.xpos[:, ANCHOR_TRACKED, 2] - self.lib.body_pos[g, ANCHOR_TRACKED, 2]) > FALL_ANCHOR_HEIGHT_ERROR  # BeyondMimic's anchor height termination, OmniBench's fall
         failed = fell | ((mpjpe > TRACKING_ERROR_M) if self.cfg.terminate_on_tracking_error else False)
         ended = (self.frame >= self.lib.length[self.clip] - 1) | (self.steps >= self.max_steps)
         done = failed | ended

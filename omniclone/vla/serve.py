@@ -23,6 +23,7 @@ from typing import TextIO
 
 import numpy as np
 
+from omniclone.embodiment.actuation import actuation_of
 from omniclone.collect.backend import RobotBackend
 from omniclone.collect.control_loop import raise_thread_priority
 from omniclone.collect.layout import state_vector
@@ -90,7 +91,7 @@ class VLAServer:
         self.space = ActionSpace(policy.action_names)
         self.executor = ChunkExecutor(cfg.executor, self.space, int(getattr(controller, "horizon", 0)), bridge=bridge, dt=self.dt)
         self.history = ObservationHistory(history_depth(policy.observation_offsets))
-        self.limits = TargetLimits()
+        self.limits = TargetLimits(actuation=actuation_of(controller))
         self.worker = InferenceWorker(policy)
         self.timing = TickTiming()
         self.clock: FixedRateClock | None = None

@@ -37,6 +37,22 @@ def test_limits_clamp_range_and_torque():
     assert report.joint_range >= 1 and report.torque >= 1 and report.head == 2 and report.hands == 12
 
 
+def test_torque_limits_follow_the_controllers_actuation_model():
+    from dataclasses import replace
+
+    from omniclone.embodiment.actuation import MJLAB_ACTUATION
+
+    stiff = replace(MJLAB_ACTUATION, name="stiff", kp=2.5 * MJLAB_ACTUATION.kp)  # same torque limits, stiffer PD
+    q = DEFAULT_JOINT_POS.copy()
+    wanted = q + 0.9 * MJLAB_ACTUATION.torque_limit / MJLAB_ACTUATION.kp  # reachable with the soft gains only
+    wanted = np.clip(wanted, joint_limits().lower, joint_limits().upper)
+    soft, _ = TargetLimits().apply(Targets(wanted, np.zeros(2), np.full(12, 0.5)), q)
+    hard, report = TargetLimits(actuation=stiff).apply(Targets(wanted, np.zeros(2), np.full(12, 0.5)), q)
+    np.testing.assert_allclose(soft.joints, wanted)
+    assert report.torque > 20
+    assert np.all(np.abs(stiff.kp * (hard.joints - q)) <= stiff.torque_limit + 1e-9)  # that model's PD torque stays in its limit
+
+
 def test_command_buffer_engages_holds_and_resumes():
     policy = HoldPolicy(timeout_s=0.25, hold_blend_s=1.0, engage_blend_s=0.5)
     buf = CommandBuffer(policy)

@@ -142,3 +142,27 @@ def test_rendered_camera_comes_from_the_worker_process_and_a_failed_start_is_rep
         backend.disconnect()
     with pytest.raises(RuntimeError, match=r"head camera failed to start \(render process: height and width must be positive, got 0x128\)"):
         SimBackend(camera="render", height=0, width=128).connect()
+
+
+def test_sim_backend_stats_count_the_falls_of_the_pelvis():
+    from omniclone.collect.safety import Targets
+    from omniclone.collect.sim_backend import FALL_HEIGHT_M, SimBackend
+    from omniclone.embodiment.hands import HAND_DEFAULT
+
+    backend = SimBackend(camera="none")
+    backend.connect()
+    try:
+        stand = Targets(joints=DEFAULT_JOINT_POS.copy(), head=None, hands=HAND_DEFAULT)
+        for _ in range(50):  # 1 s of PD on the standing pose: the robot stays up
+            backend.write_targets(stand)
+        standing = backend.stats()
+        assert standing["falls"] == 0 and standing["pelvis_height_min_m"] > 0.6
+        limp = Targets(joints=DEFAULT_JOINT_POS.copy(), head=None, hands=HAND_DEFAULT)
+        limp.joints[[3, 9]] = 2.8  # both knees folded: the robot drops onto the floor
+        for _ in range(100):
+            backend.write_targets(limp)
+        fallen = backend.stats()
+        assert fallen["falls"] == 1 and fallen["pelvis_height_min_m"] < FALL_HEIGHT_M
+        assert 1.0 < fallen["fall_times_s"][0] < 3.0
+    finally:
+        backend.disconnect()

@@ -15,6 +15,7 @@ from omniclone.demo.downscale import parse_size
 @pytest.mark.parametrize("field,value,option", [
     ("episodes", 0, "--episodes"), ("episode_seconds", 1.0, "--episode-seconds"), ("act_steps", -3, "--act-steps"),
     ("serve_seconds", 0.0, "--serve-seconds"), ("bench_clips_per_stratum", 0, "--bench-clips-per-stratum"),
+    ("rollout_seconds", -1.0, "--rollout-seconds"),
 ])
 def test_bad_numbers_name_their_option(field, value, option):
     with pytest.raises(DemoInputError, match=option):

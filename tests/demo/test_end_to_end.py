@@ -21,7 +21,7 @@ SECONDS, ACT_STEPS, SERVE_SECONDS = 3, 10, 2
 def demo(cmu_bvh, tmp_path_factory) -> dict:
     out = tmp_path_factory.mktemp("demo") / "out"
     argv = ["demo", "--out", str(out), "--bvh", str(cmu_bvh), "--episodes", "1", "--episode-seconds", str(SECONDS),
-            "--act-steps", str(ACT_STEPS), "--serve-seconds", str(SERVE_SECONDS), "--bench-clips-per-stratum", "1"]
+            "--act-steps", str(ACT_STEPS), "--serve-seconds", str(SERVE_SECONDS), "--rollout-seconds", str(SECONDS), "--bench-clips-per-stratum", "1"]
     if vla_available():
         argv += ["--skip", "vla"]  # only until the VLA bridge is merged; test_vla_stage_ran skips with the reason
     assert main(argv) == 0
