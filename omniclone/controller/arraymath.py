@@ -133,6 +133,21 @@ def _constant(x: Array, value: np.ndarray) -> Array:
     return _torch_constants[key]
 
 
+def matmul(a: Array, b: Array) -> Array:
+    """a @ b over the last two dimensions. numpy calls its matmul; torch sums elementwise products instead, so that
+    the result keeps float32 precision on GPUs where mjlab enables TF32 matrix products (10-bit mantissa)."""
+    if is_torch(a):
+        return (a[..., :, :, None] * b[..., None, :, :]).sum(-2)
+    return a @ b
+
+
+def matvec(m: Array, v: Array) -> Array:
+    """m (…, 3, 3) applied to vectors v (…, 3), leading dimensions broadcast."""
+    if is_torch(m):
+        return (m * v[..., None, :]).sum(-1)
+    return (m @ v[..., None])[..., 0]
+
+
 def _products(q: Array) -> Array:
     """(…, 16): every product q_i q_j of a quaternion's components, at index 4 i + j."""
     return (q[..., :, None] * q[..., None, :]).reshape(tuple(q.shape[:-1]) + (16,))
@@ -141,7 +156,7 @@ def _products(q: Array) -> Array:
 def heading_cos_sin(q: Array) -> tuple[Array, Array]:
     """cos and sin of q's heading (yaw about world z, as `yaw_quat`), each (…,); a heading-less q (facing straight
     up or down) gives (1, 0)."""
-    r = _products(q) @ _constant(q, _HEADING_FROM_QQ)  # (w w + x x - y y - z z, 2 (w z + x y)): R00 and R10, up to |q|^2
+    r = matmul(_products(q)[..., None, :], _constant(q, _HEADING_FROM_QQ))[..., 0, :]  # (w w + x x - y y - z z, 2 (w z + x y)): R00 and R10, up to |q|^2
     n2 = (r * r).sum(-1)
     keep = (n2 >= 1e-18) * 1.0  # 0 where there is no heading
     scale = keep / (n2**0.5 + 1e-12)
@@ -154,14 +169,9 @@ def heading_inverse_matrix(c: Array, s: Array) -> Array:
     return stack([c, s, zero, -s, c, zero, zero, zero, zero + 1.0]).reshape(tuple(c.shape) + (3, 3))
 
 
-def matvec(m: Array, v: Array) -> Array:
-    """m (…, 3, 3) applied to vectors v (…, 3), leading dimensions broadcast."""
-    return (m @ v[..., None])[..., 0]
-
-
 def quat_to_6d(q: Array) -> Array:
     """The first two columns of the rotation matrix, row by row (…, 6): [R00, R01, R10, R11, R20, R21] (unit q)."""
-    return _products(q) @ _constant(q, _6D_FROM_QQ) + _constant(q, _6D_CONSTANT)
+    return matmul(_products(q)[..., None, :], _constant(q, _6D_FROM_QQ))[..., 0, :] + _constant(q, _6D_CONSTANT)
 
 
 def gravity_in_frame(q: Array) -> Array:

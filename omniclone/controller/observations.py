@@ -190,7 +190,7 @@ def student_reference_token(ref: ReferenceWindow) -> Array:
     m = to_heading[:, None, None]
     pos = am.matvec(m, ref.body_pos - origin[:, None, None, :])
     columns = am.quat_to_6d(ref.body_quat).reshape(tuple(ref.body_quat.shape[:-1]) + (3, 2))  # R[:, :2] of each link
-    ori = (m @ columns).reshape(tuple(ref.body_quat.shape[:-1]) + (6,))
+    ori = am.matmul(m, columns).reshape(tuple(ref.body_quat.shape[:-1]) + (6,))
     per_frame = am.flatten_from(am.cat([pos, ori]), -2)  # (B, F, 126)
     vel = am.matvec(to_heading[:, None], ref.root_lin_vel)  # (B, F, 3)
     return am.flatten_from(am.cat([per_frame, vel]), -2)

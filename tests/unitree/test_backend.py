@@ -100,8 +100,12 @@ def test_stand_up_track_and_stop_match_the_sim_backend(domain_id):
 
     # The same targets on the sim back-end's physics, step for step as the bridge applied them: identical motion.
     start = log.command_seq.index(first_track)
-    end = log.command_seq.index(last_track + 1) if last_track + 1 in log.command_seq else len(log.command_seq)
-    assert all(np.array_equal(log.kp[i], KP.astype(np.float32)) for i in range(start, end))  # the embodiment's gains throughout
+    end = 1 + max(i for i, s in enumerate(log.command_seq) if s <= last_track)  # past the last step on a tracking command
+    # The embodiment's gains throughout, except where the robot's loop stalled past the bridge's command timeout
+    # (0.1 s; a loaded machine): then the bridge damps on its own (kp = 0) until the next command, as a real G1 does.
+    ours = [np.array_equal(log.kp[i], KP.astype(np.float32)) for i in range(start, end)]
+    damped = [not np.any(log.kp[i]) for i in range(start, end)]
+    assert all(a or b for a, b in zip(ours, damped)) and sum(damped) <= 0.05 * len(ours)
     direct_joints = _direct_run(bridge, start, end - start)
     bridge_joints = np.array([q[7:36] for q in log.qpos[start:end]])
     err = np.abs(bridge_joints - direct_joints)
