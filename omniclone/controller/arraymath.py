@@ -87,21 +87,6 @@ def quat_apply_inverse(q: Array, v: Array) -> Array:
     return v + q[..., :1] * t + _cross(u, t)
 
 
-def yaw_quat(q: Array) -> Array:
-    """The heading part of q: rotation about world z by q's yaw."""
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    # (cos yaw, sin yaw) up to a positive factor: R00 and R10 of the rotation matrix (ZYX Euler yaw).
-    cy = w * w + x * x - y * y - z * z
-    sy = 2.0 * (w * z + x * y)
-    norm = (cy * cy + sy * sy) ** 0.5 + 1e-12
-    # half-angle quaternion (1 + cos, 0, 0, sin) normalised; a yaw of exactly 180 deg gives (0, 0, 0, 1).
-    hw = 1.0 + cy / norm
-    hz = sy / norm + (hw < 1e-9) * 1.0
-    hnorm = (hw * hw + hz * hz) ** 0.5
-    zero = hw * 0.0
-    return stack([hw / hnorm, zero, zero, hz / hnorm])
-
-
 # quat_to_6d as one product: each entry is 1 or 0 plus a weighted sum of the products q_i q_j (index 4 i + j)
 _6D_FROM_QQ = np.zeros((16, 6))
 for _col, _terms in enumerate((
@@ -154,7 +139,7 @@ def _products(q: Array) -> Array:
 
 
 def heading_cos_sin(q: Array) -> tuple[Array, Array]:
-    """cos and sin of q's heading (yaw about world z, as `yaw_quat`), each (…,); a heading-less q (facing straight
+    """cos and sin of q's heading (yaw about world z, as `rotations.quat_yaw`), each (…,); a heading-less q (facing straight
     up or down) gives (1, 0)."""
     r = matmul(_products(q)[..., None, :], _constant(q, _HEADING_FROM_QQ))[..., 0, :]  # (w w + x x - y y - z z, 2 (w z + x y)): R00 and R10, up to |q|^2
     n2 = (r * r).sum(-1)

@@ -105,6 +105,11 @@ class ObservationLayout:
     def horizon(self) -> int:
         return max(self.future_offsets)
 
+    @property
+    def reads_body_velocity(self) -> bool:
+        """Whether a token reads the reference's current key-body velocities (the teacher's `ref_bodies`)."""
+        return any(name == "ref_bodies" for name, _ in self.tokens)
+
 
 def teacher_layout(future_offsets: tuple[int, ...] = DEFAULT_FUTURE_OFFSETS) -> ObservationLayout:
     f = len(future_offsets)
@@ -330,6 +335,6 @@ def observation_from_state(
 ) -> np.ndarray:
     """The observation (layout.size,) float32 of one robot state, as the ONNX policy takes it."""
     robot = robot_inputs_from_state(state, privileged=layout.kind == "teacher")
-    ref = reference_window(reference, layout.future_offsets, body_velocity=any(name == "ref_bodies" for name, _ in layout.tokens))
+    ref = reference_window(reference, layout.future_offsets, body_velocity=layout.reads_body_velocity)
     obs = build_observation(layout, robot, ref, np.asarray(last_action, dtype=np.float64)[None])
     return obs[0].astype(np.float32)

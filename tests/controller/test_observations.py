@@ -59,7 +59,6 @@ def test_arraymath_matches_the_numpy_rotation_module(rng):
     v = rng.normal(size=(200, 3))
     np.testing.assert_allclose(am.quat_apply_inverse(q, v), rot.quat_apply_inverse(q, v), atol=1e-12)
     np.testing.assert_allclose(am.gravity_in_frame(q), rot.gravity_in_frame(q), atol=1e-12)
-    np.testing.assert_allclose(rot.quat_canonical(am.yaw_quat(q)), rot.quat_canonical(rot.quat_yaw_only(q)), atol=1e-8)
     np.testing.assert_allclose(am.quat_to_6d(q), rot.quat_to_matrix(q)[..., :2].reshape(-1, 6), atol=1e-12)
     # the heading frame: cos/sin of the yaw, and its rotation equal to undoing the yaw quaternion
     c, s = am.heading_cos_sin(q)
