@@ -2,8 +2,10 @@
 
 Goal (tracker issue): a 60 s recording of a retargeted walk records a robot that never falls. The walk is
 LAFAN1-G1 `walk2_subject3.csv` (Unitree's retargeting of LAFAN1; subject 3 was left out of the tracker's
-training), played in real time by `omniclone_teleop`, recorded as a user would: one 60 s episode, the rendered
-head camera, h264, the robot's wall clock. A fall is the pelvis below `FALL_HEIGHT_M`, counted by the sim
+training), played by `omniclone_teleop`, recorded as a user would: one 60 s episode, the rendered head camera, h264.
+Two clocks, both measured in the same run: lock-step (`--robot.sim_clock=lockstep --teleop.motion_clock=frames`:
+sim and reference advance one 50 Hz tick per recorded row, whatever the load: how sim datasets are generated)
+and the wall clock (robot and clip in real time, as with a live operator; a starved CPU slews the sim). A fall is the pelvis below `FALL_HEIGHT_M`, counted by the sim
 back-end itself in its stats. Also: the rows recorded, and how closely the robot's joints follow the
 commanded ones in the dataset (mean |commanded - measured| over the 29 joints).
 """
@@ -29,9 +31,13 @@ FPS = 50
 CAMERA = os.environ.get("RECORD_WALK_CAMERA", "render")  # synthetic: no rendering load beside the control loop
 
 
-def record(motion: Path, home: Path) -> tuple[Path, dict, float]:
-    """lerobot-record one SECONDS-long episode offline; returns the dataset root, the robot's stats and the wall time."""
+CLOCKS = tuple(os.environ.get("RECORD_WALK_CLOCKS", "lockstep,wall").split(","))  # both, in one run, by default
+
+
+def record(motion: Path, home: Path, clock: str) -> tuple[Path, dict, float]:
+    """lerobot-record one SECONDS-long episode offline on `clock`; returns the dataset root, the robot's stats and the wall time."""
     root, stats = home / "dataset", home / "record_stats.json"
+    clock_args = ["--robot.sim_clock=lockstep", "--teleop.motion_clock=frames"] if clock == "lockstep" else ["--robot.sim_clock=wall"]
     env = dict(os.environ, HF_HUB_OFFLINE="1", HF_DATASETS_OFFLINE="1", WANDB_MODE="disabled",
                HF_HOME=str(home / "hf"), HF_LEROBOT_HOME=str(home / "lerobot"), OMP_NUM_THREADS="1")
     cmd = [
@@ -40,7 +46,7 @@ def record(motion: Path, home: Path) -> tuple[Path, dict, float]:
         "--dataset.repo_id=omniclone/walk60", f"--dataset.root={root}", f"--dataset.fps={FPS}", "--dataset.num_episodes=1",
         f"--dataset.episode_time_s={SECONDS}", "--dataset.reset_time_s=0", "--dataset.single_task=walk",
         "--dataset.push_to_hub=false", "--dataset.streaming_encoding=true", "--dataset.rgb_encoder.vcodec=h264",
-        "--dataset.rgb_encoder.preset=ultrafast", "--play_sounds=false",
+        "--dataset.rgb_encoder.preset=ultrafast", "--play_sounds=false", *clock_args,
     ]
     start = time.perf_counter()
     result = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=SECONDS + 600)
@@ -70,25 +76,30 @@ def main() -> None:
     if motion is None or not motion.is_file():
         print(f"skipped: {CLIP} needs ../shared/data/lafan1_g1 (set OMNICLONE_SHARED_DATA)")
         return
-    with tempfile.TemporaryDirectory() as tmp:
-        root, stats, wall = record(motion, Path(tmp))
-        rows, joint_err = joint_following(root)
-    falls = stats["falls"]
-    print(json.dumps({k: v for k, v in stats.items() if not isinstance(v, list)}))
-    print(f"{SECONDS} s of {CLIP}: {rows} rows in {wall:.0f} s wall; falls {falls} at {stats['fall_times_s']}; "
-          f"pelvis min {stats['pelvis_height_min_m']} m; mean joint |command - measured| {joint_err:.3f} rad")
+    rows_md = []
+    for clock in CLOCKS:
+        with tempfile.TemporaryDirectory() as tmp:
+            root, stats, wall = record(motion, Path(tmp), clock)
+            rows, joint_err = joint_following(root)
+        falls = stats["falls"]
+        print(json.dumps({k: v for k, v in stats.items() if not isinstance(v, list)}))
+        print(f"{clock}: {SECONDS} s of {CLIP}: {rows} rows in {wall:.0f} s wall; falls {falls} at {stats['fall_times_s']}; "
+              f"pelvis min {stats['pelvis_height_min_m']} m; mean joint |command - measured| {joint_err:.3f} rad")
+        rows_md.append(
+            f"| `{CLIP}`, first {SECONDS} s | {clock} | {wall:.0f} s wall | {rows} | {falls}"
+            f"{' (at ' + ', '.join(f'{t:.1f} s' for t in stats['fall_times_s']) + ')' if falls else ''} | "
+            f"{stats['pelvis_height_min_m']:.3f} m | {joint_err:.3f} rad | {verdict(-falls, 0)} |")
     body = "\n".join([
-        "| walk (LAFAN1-G1, held-out subject 3) | recorded | rows at 50 Hz | falls (pelvis < "
+        "| walk (LAFAN1-G1, held-out subject 3) | clock | recorded | rows at 50 Hz | falls (pelvis < "
         f"{FALL_HEIGHT_M} m) | lowest pelvis | mean joint abs(command - measured) | goal: no fall |",
-        "|---|---|---|---|---|---|---|",
-        f"| `{CLIP}`, first {SECONDS} s | {wall:.0f} s wall | {rows} | {falls}"
-        f"{' (at ' + ', '.join(f'{t:.1f} s' for t in stats['fall_times_s']) + ')' if falls else ''} | "
-        f"{stats['pelvis_height_min_m']:.3f} m | {joint_err:.3f} rad | {verdict(-falls, 0)} |",
+        "|---|---|---|---|---|---|---|---|",
+        *rows_md,
     ]) + (
         "\n\n`lerobot-record --robot.type=omniclone_g1 --teleop.type=omniclone_teleop --teleop.motion=...` with the "
-        "default tracker, the rendered head camera and the robot's wall clock; the fall count and lowest pelvis height "
-        "are the sim back-end's own stats (`--robot.stats_path`). Fewer rows than 50 per second mean LeRobot's loop "
-        "was starved by the machine's other work."
+        "default tracker and the rendered head camera; the fall count and lowest pelvis height are the sim back-end's "
+        "own stats (`--robot.stats_path`). lockstep: `--robot.sim_clock=lockstep --teleop.motion_clock=frames` (every "
+        "row one tick of sim and clip). wall: robot and clip in real time; fewer rows than 50 per second mean LeRobot's "
+        "loop was starved by the machine's other work, and the sim then slews behind the clip."
     )
     write_section("record_walk", "A 60 s recording of a retargeted walk (default tracker)", body)
 

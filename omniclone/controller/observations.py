@@ -29,6 +29,7 @@ source that cannot look ahead repeats its latest frame).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -289,33 +290,59 @@ def complete_bodies(frames: list[ReferenceFrame]) -> list[ReferenceFrame]:
     return [done.get(id(f), f) for f in frames]
 
 
-def reference_window(reference: list[ReferenceFrame], future_offsets: tuple[int, ...], body_velocity: bool = True) -> ReferenceWindow:
+# One completed frame's fields that a window reads, packed into one float64 vector (name, size) in this order:
+# a controller packs each frame once (a window slides by one frame per step) and a window is one stack.
+PACKED_FIELDS: tuple[tuple[str, int], ...] = (
+    ("joint_pos", NUM_JOINTS), ("joint_vel", NUM_JOINTS), ("root_pos", 3), ("root_quat", 4), ("root_lin_vel", 3),
+    ("body_pos", NUM_KEY_BODIES * 3), ("body_quat", NUM_KEY_BODIES * 4),
+)
+_PACKED_SLICES: dict[str, slice] = {}
+_offset = 0
+for _name, _size in PACKED_FIELDS:
+    _PACKED_SLICES[_name] = slice(_offset, _offset + _size)
+    _offset += _size
+PACKED_SIZE = _offset
+
+
+def pack_frame(frame: ReferenceFrame) -> np.ndarray:
+    """(PACKED_SIZE,) the window's fields of one frame with link poses (key bodies only)."""
+    idx = TRACKED_BODY_INDICES
+    return np.concatenate([
+        np.asarray(frame.joint_pos, dtype=np.float64), np.asarray(frame.joint_vel, dtype=np.float64),
+        np.asarray(frame.root_pos, dtype=np.float64), np.asarray(frame.root_quat, dtype=np.float64),
+        np.asarray(frame.root_lin_vel, dtype=np.float64),
+        np.asarray(frame.body_pos, dtype=np.float64)[idx].ravel(), np.asarray(frame.body_quat, dtype=np.float64)[idx].ravel(),
+    ])
+
+
+def reference_window(
+    reference: list[ReferenceFrame], future_offsets: tuple[int, ...], body_velocity: bool = True,
+    pack: Callable[[ReferenceFrame], np.ndarray] = pack_frame,
+) -> ReferenceWindow:
     """A batch of one from a controller's reference list ([0] now, [k] k steps ahead; short lists repeat their last frame).
 
-    `body_velocity=False` leaves out the current key-body velocities (only the teacher's `ref_bodies` reads them)."""
+    `body_velocity=False` leaves out the current key-body velocities (only the teacher's `ref_bodies` reads them).
+    `pack` turns a frame with link poses into its packed vector (a controller passes one that caches it per frame)."""
     if not reference:
         raise ValueError("the reference window is empty: at least the current frame is needed")
     picks = sorted({min(k, len(reference) - 1) for k in (*future_offsets, 0, 1)})
     completed = dict(zip(picks, complete_bodies([reference[i] for i in picks])))
-    frames = [completed[min(k, len(reference) - 1)] for k in future_offsets]
-    idx = TRACKED_BODY_INDICES
+    packed = np.stack([pack(completed[min(k, len(reference) - 1)]) for k in future_offsets])[None]  # (1, F, PACKED_SIZE)
+    fields = {name: packed[..., sl] for name, sl in _PACKED_SLICES.items()}
+    shape = packed.shape[:2] + (NUM_KEY_BODIES,)
     lin = ang = None
     if body_velocity:
+        idx = TRACKED_BODY_INDICES
         now = completed[0]
         if now.body_lin_vel is not None and now.body_ang_vel is not None:
             lin, ang = np.asarray(now.body_lin_vel)[idx][None], np.asarray(now.body_ang_vel)[idx][None]
         else:
             lin, ang = (v[None] for v in _finite_difference_body_velocity(now, completed.get(1), idx))
     return ReferenceWindow(
-        joint_pos=np.stack([f.joint_pos for f in frames])[None],
-        joint_vel=np.stack([f.joint_vel for f in frames])[None],
-        root_pos=np.stack([f.root_pos for f in frames])[None],
-        root_quat=np.stack([f.root_quat for f in frames])[None],
-        root_lin_vel=np.stack([f.root_lin_vel for f in frames])[None],
-        body_pos=np.stack([f.body_pos for f in frames])[None][:, :, idx],
-        body_quat=np.stack([f.body_quat for f in frames])[None][:, :, idx],
-        body_lin_vel=lin,
-        body_ang_vel=ang,
+        joint_pos=fields["joint_pos"], joint_vel=fields["joint_vel"], root_pos=fields["root_pos"],
+        root_quat=fields["root_quat"], root_lin_vel=fields["root_lin_vel"],
+        body_pos=fields["body_pos"].reshape(shape + (3,)), body_quat=fields["body_quat"].reshape(shape + (4,)),
+        body_lin_vel=lin, body_ang_vel=ang,
     )
 
 
@@ -331,10 +358,11 @@ def _finite_difference_body_velocity(now: ReferenceFrame, nxt: ReferenceFrame | 
 
 
 def observation_from_state(
-    layout: ObservationLayout, state: RobotState, reference: list[ReferenceFrame], last_action: np.ndarray
+    layout: ObservationLayout, state: RobotState, reference: list[ReferenceFrame], last_action: np.ndarray,
+    pack: Callable[[ReferenceFrame], np.ndarray] = pack_frame,
 ) -> np.ndarray:
-    """The observation (layout.size,) float32 of one robot state, as the ONNX policy takes it."""
+    """The observation (layout.size,) float32 of one robot state, as the ONNX policy takes it (`pack`: `reference_window`)."""
     robot = robot_inputs_from_state(state, privileged=layout.kind == "teacher")
-    ref = reference_window(reference, layout.future_offsets, body_velocity=layout.reads_body_velocity)
+    ref = reference_window(reference, layout.future_offsets, body_velocity=layout.reads_body_velocity, pack=pack)
     obs = build_observation(layout, robot, ref, np.asarray(last_action, dtype=np.float64)[None])
     return obs[0].astype(np.float32)

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from omniclone.controller.base import TrackerAction
-from omniclone.controller.observations import complete_bodies, observation_from_state
+from omniclone.controller.observations import complete_bodies, observation_from_state, pack_frame
 from omniclone.controller.onnx_policy import OnnxPolicy
 from omniclone.embodiment.g1 import NUM_JOINTS
 from omniclone.embodiment.state import RobotState
@@ -37,6 +37,7 @@ class TrackerController:
         self._last_action = np.zeros(NUM_JOINTS)
         self._last_targets = self.actuation.default_joint_pos.copy()
         self._completed: dict[int, tuple[ReferenceFrame, ReferenceFrame]] = {}  # id -> (frame, frame with link poses)
+        self._packed: dict[int, tuple[ReferenceFrame, np.ndarray]] = {}  # id -> (frame with link poses, its packed vector)
 
     def _with_bodies(self, reference: list[ReferenceFrame]) -> list[ReferenceFrame]:
         """The window with link poses, reusing the FK of frames seen in earlier steps (a window slides by one)."""
@@ -60,6 +61,17 @@ class TrackerController:
                 self._completed = {k: v for k, v in self._completed.items() if k in live}
         return out  # type: ignore[return-value]
 
+    def _pack(self, frame: ReferenceFrame) -> np.ndarray:
+        """`pack_frame`, once per frame object (the window's frames are reused from step to step)."""
+        hit = self._packed.get(id(frame))
+        if hit is not None and hit[0] is frame:
+            return hit[1]
+        if len(self._packed) > 4 * (self.horizon + 1):
+            self._packed.clear()
+        packed = pack_frame(frame)
+        self._packed[id(frame)] = (frame, packed)
+        return packed
+
     def reset(self, state: RobotState, reference: list[ReferenceFrame]) -> None:
         """Start an episode: no previous action, hold the current joint angles until the first `act`."""
         self._last_action = np.zeros(NUM_JOINTS)
@@ -67,7 +79,7 @@ class TrackerController:
 
     def observation(self, state: RobotState, reference: list[ReferenceFrame]) -> np.ndarray:
         """The observation the policy sees for this state (float32, layout order)."""
-        return observation_from_state(self.layout, state, self._with_bodies(reference), self._last_action)
+        return observation_from_state(self.layout, state, self._with_bodies(reference), self._last_action, pack=self._pack)
 
     def act(self, state: RobotState, reference: list[ReferenceFrame]) -> TrackerAction:
         action = np.asarray(self.policy(self.observation(state, reference)), dtype=np.float64)

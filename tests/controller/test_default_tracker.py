@@ -46,3 +46,22 @@ def test_default_tracker_runs_at_50_hz_in_g1sim():
         sim.step(action.joint_targets)
         state = sim.state()
     assert controller.bad_outputs == 0 and state.root_pos[2] > 0.5
+
+
+def test_cached_window_packing_gives_the_uncached_observation_as_the_window_slides():
+    """TrackerController packs each frame once and reuses it while the window slides: same values as packing afresh."""
+    from omniclone.controller.observations import observation_from_state
+
+    controller = default_tracker()
+    clip = swaying_clip(seconds=2.0, yaw_rate=0.4)
+    sim = G1Sim(G1SimConfig(with_head=False))
+    state = sim.reset(clip.frame(0))
+    frames = [clip.frame(k, with_bodies=k % 2 == 0) for k in range(len(clip.joint_pos))]  # some sent with link poses, some not
+    controller.reset(state, frames[: controller.horizon + 1])
+    for k in range(40):
+        window = frames[k : k + controller.horizon + 1]
+        cached = controller.observation(state, window)
+        fresh = observation_from_state(controller.layout, state, window, controller._last_action)
+        np.testing.assert_array_equal(cached, fresh)
+        sim.step(controller.act(state, window).joint_targets)
+        state = sim.state()
