@@ -202,12 +202,27 @@ _POINT_NAMES, _SEG_PARENT, _SEG_CHILD, _SEG_PATH = _segment_tree()
 _N_KP = len(_POINT_NAMES) - 2
 
 
-def scale_keypoints(keypoints: np.ndarray, cal: Calibration, anchor: np.ndarray) -> dict[str, np.ndarray]:
+def scaling_matrix(cal: Calibration) -> np.ndarray:
+    """(points, K): `scale_keypoints` as one linear map for a frame with every key point present, points = anchor + M @ k
+    (each point is its path's scaled segments, each segment a difference of key points or of their midpoints)."""
+    K = _N_KP
+    to_points = np.zeros((K + 2, K))
+    to_points[:K] = np.eye(K)
+    to_points[K, [KP["left_hip"], KP["right_hip"]]] = 0.5
+    to_points[K + 1, [KP["left_shoulder"], KP["right_shoulder"]]] = 0.5
+    segments = (to_points[_SEG_CHILD] - to_points[_SEG_PARENT]) * cal.segment_scale[:, None]
+    return _SEG_PATH @ segments
+
+
+def scale_keypoints(keypoints: np.ndarray, cal: Calibration, anchor: np.ndarray, matrix: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Key points rebuilt down the tree with the calibrated segment scales, from the mid-hip `anchor` (..., 3).
 
-    Returns name -> (..., 3) for every key point plus mid_hip and mid_shoulder (NaN stays NaN).
+    Returns name -> (..., 3) for every key point plus mid_hip and mid_shoulder (NaN stays NaN). `matrix`
+    (`scaling_matrix(cal)`, kept by the caller) makes a single complete frame one matrix product.
     """
     k = np.asarray(keypoints, dtype=np.float64)
+    if matrix is not None and k.ndim == 2 and np.isfinite(k).all():
+        return dict(zip(_POINT_NAMES, anchor + matrix @ k))
     hips = k[..., [KP["left_hip"], KP["left_shoulder"]], :] + k[..., [KP["right_hip"], KP["right_shoulder"]], :]
     points = np.concatenate([k, 0.5 * hips], axis=-2)
     # each point = anchor + the scaled segments on its path from mid_hip; a missing segment makes its subtree missing

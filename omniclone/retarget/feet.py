@@ -70,8 +70,9 @@ class ContactThresholds:
     speed_none: float = 0.45
 
 
-def contact_weight(clearance: np.ndarray, speed: np.ndarray, th: ContactThresholds = ContactThresholds()) -> np.ndarray:
-    """1 for a planted foot, 0 for a swinging one, linear ramps in clearance and speed in between."""
-    low = np.clip((th.clearance_none - clearance) / (th.clearance_none - th.clearance_full), 0.0, 1.0)
-    slow = np.clip((th.speed_none - speed) / (th.speed_none - th.speed_full), 0.0, 1.0)
+def contact_weight(clearance: float, speed: float, th: ContactThresholds = ContactThresholds()) -> float:
+    """1 for a planted foot, 0 for a swinging one, linear ramps in clearance and speed in between (plain floats:
+    it runs per foot point and frame, where numpy's per-call cost would dominate)."""
+    low = min(1.0, max(0.0, (th.clearance_none - clearance) / (th.clearance_none - th.clearance_full)))
+    slow = min(1.0, max(0.0, (th.speed_none - speed) / (th.speed_none - th.speed_full)))
     return low * slow

@@ -102,6 +102,7 @@ class G1IK:
         self._upper = lim.upper - config.limit_margin
         # rad/s each joint may move (SDK order): the motors' limits, scaled, capped by max_joint_speed
         self.velocity_bound = np.minimum(VELOCITY_LIMIT * config.velocity_limit_scale, config.max_joint_speed)
+        self._bounded = bool(np.isfinite(self.velocity_bound).all())
         self._vidx = self.kin.velocity_indices  # Pinocchio v index of each SDK joint
         self._nv = self.model.nv
 
@@ -218,7 +219,7 @@ class G1IK:
         nv, vidx = self._nv, self._vidx
         budget_lo = np.full(nv, -np.inf)
         budget_hi = np.full(nv, np.inf)
-        bounded = dt is not None and np.all(np.isfinite(self.velocity_bound))
+        bounded = dt is not None and self._bounded
         if bounded:
             budget_lo[vidx] = -self.velocity_bound * dt
             budget_hi[vidx] = self.velocity_bound * dt
@@ -250,6 +251,11 @@ class G1IK:
         layout, sqrt_w = rows.layout, rows.sqrt_weight
         lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         get_jacobian, log3, oMf = pin.getFrameJacobian, pin.log3, data.oMf
+        # each velocity column's joint-limit room is these minus the joint's angle (the root's: its per-iteration step limit)
+        room_lo, room_hi = np.empty(nv), np.empty(nv)
+        room_lo[:6], room_hi[:6] = -cfg.root_step_limit, cfg.root_step_limit
+        room_lo[vidx], room_hi[vidx] = self._lower, self._upper
+        joints_v = np.zeros(nv)
         for _ in range(max(1, iterations)):
             pin.computeJointJacobians(model, data, q)
             pin.updateFramePlacements(model, data)
@@ -271,16 +277,12 @@ class G1IK:
             # posture regularisation on the joints
             H[vidx, vidx] += w_post
             g[vidx] -= w_post * (posture - joints)
-            lo = budget_lo - spent
-            hi = budget_hi - spent
-            lo[vidx] = np.maximum(lo[vidx], self._lower - joints)
-            hi[vidx] = np.minimum(hi[vidx], self._upper - joints)
+            joints_v[vidx] = joints
+            lo = np.maximum(budget_lo - spent, room_lo - joints_v)
+            hi = np.minimum(budget_hi - spent, room_hi - joints_v)
             if fix_root:
                 lo[:6] = 0.0
                 hi[:6] = 0.0
-            else:
-                lo[:6] = np.maximum(lo[:6], -cfg.root_step_limit)
-                hi[:6] = np.minimum(hi[:6], cfg.root_step_limit)
             # joints already outside their limits (a bad warm start) may move back but not further out
             np.minimum(lo, 0.0, out=lo)
             np.maximum(hi, 0.0, out=hi)
@@ -312,7 +314,7 @@ def solve_box_qp(H: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray, m
     n = len(g)
     # most problems have no active bound: the unconstrained minimiser, when feasible, is the answer
     x = np.linalg.solve(H, -g)
-    if np.all(x >= lo) and np.all(x <= hi):
+    if (x >= lo).all() and (x <= hi).all():  # ndarray methods: np.all's dispatch costs more than the test here
         return x
     x = np.clip(np.zeros(n), lo, hi)
     at_lo = x <= lo

@@ -3,8 +3,9 @@
 Per frame: human key points -> calibrated, floor-consistent G1 link targets (`targets.py`) ->
 differential IK with joint and velocity limits warm-started from the previous frame (`ik.py`) ->
 a vertical correction so a planted foot touches the floor and no sole goes below it -> a
-`ReferenceFrame` with velocities and body poses. Offline retargeting runs the same steps with more
-IK iterations per frame, so streaming equals offline up to the IK's convergence.
+`ReferenceFrame` with velocities and body poses. Offline retargeting runs the same steps (and the same IK
+iterations) without the per-frame body poses and velocities, its floor shift batched over the clip, so
+streaming and offline give the same motion.
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ class TaskWeights:
 
 @dataclass(frozen=True)
 class RetargetConfig:
-    """How each frame is solved. The defaults serve live streaming; `OFFLINE_CONFIG` spends more IK iterations."""
+    """How each frame is solved: live streaming and offline retargeting (`OFFLINE_CONFIG`) alike."""
 
     iterations: int = 2  # IK iterations per frame, warm started from the previous frame
     first_frame_iterations: int = 40  # the first frame starts from the default pose
@@ -91,7 +92,11 @@ class RetargetConfig:
     feet: FootConfig = field(default_factory=FootConfig)
 
 
-OFFLINE_CONFIG = RetargetConfig(iterations=3)
+# Offline retargeting solves each frame as streaming does. A third IK iteration per frame (warm started and
+# extrapolated, two already converge) changed no figure of benchmarks/retarget_quality.py beyond 0.1 mm, 0.4 cm of
+# pelvis depth or one root-step outlier, except synthetic spins' wrist error (13.2 mm with two, 11.1 with three),
+# for half again the time per frame.
+OFFLINE_CONFIG = RetargetConfig(iterations=2)
 
 
 def floor_shift(sole: np.ndarray, contact: np.ndarray) -> np.ndarray:

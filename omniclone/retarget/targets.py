@@ -13,11 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from omniclone.retarget.calibration import MID_HIP, MID_SHOULDER, Calibration, g1_proportions, scale_keypoints
+from omniclone.retarget.calibration import MID_HIP, MID_SHOULDER, Calibration, g1_proportions, scale_keypoints, scaling_matrix
 from omniclone.retarget.feet import ContactThresholds, contact_weight, sole_geometry
 from omniclone.retarget.skeleton import KP
 
-_Z = np.array([0.0, 0.0, 1.0])
 SIDES = ("left", "right")
 
 
@@ -31,16 +30,18 @@ class Targets:
     heading: float  # rad, pelvis yaw
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    n = float(np.sqrt(v @ v))
-    return v / n if n > 1e-9 else v
+def _unit(v: tuple[float, float, float]) -> tuple[float, float, float]:
+    n = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    return (v[0] / n, v[1] / n, v[2] / n) if n > 1e-9 else v
 
 
-def frame_from_y_and_z(y: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """Rotation whose y axis is `y` and whose z axis is `z` made orthogonal to it (x = y cross z)."""
-    y = _unit(y)
-    z = _unit(z - (z @ y) * y)
-    (y0, y1, y2), (z0, z1, z2) = y.tolist(), z.tolist()  # a 3-vector cross product is cheaper in plain floats
+def frame_from_y_and_z(y, z) -> np.ndarray:
+    """Rotation whose y axis is `y` and whose z axis is `z` made orthogonal to it (x = y cross z); 3-vectors as
+    arrays or float triples (3-vector algebra in plain floats is cheaper than numpy's per-call cost)."""
+    y0, y1, y2 = _unit(tuple(y.tolist()) if isinstance(y, np.ndarray) else y)
+    z0, z1, z2 = z.tolist() if isinstance(z, np.ndarray) else z
+    d = z0 * y0 + z1 * y1 + z2 * y2
+    z0, z1, z2 = _unit((z0 - d * y0, z1 - d * y1, z2 - d * y2))
     return np.array([[y1 * z2 - y2 * z1, y0, z0], [y2 * z0 - y0 * z2, y1, z1], [y0 * z1 - y1 * z0, y2, z2]])
 
 
@@ -54,19 +55,21 @@ def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
-def sole_on_floor(R_foot: np.ndarray) -> tuple[float, np.ndarray]:
+def sole_on_floor(R_foot: np.ndarray) -> tuple[float, tuple[float, float]]:
     """For a foot orientation (3, 3): how far below the ankle-roll link origin its lowest sole point lies,
-    and how far (2,) that point moves horizontally compared with the foot lying flat at the same heading:
+    and how far (x, y) that point moves horizontally compared with the foot lying flat at the same heading:
     what the ankle must move by so a foot rolling on its toe or heel keeps its contact point still."""
     sole = sole_geometry()
-    heights = sole.centres @ R_foot[2]
-    i = int(np.argmin(heights))
-    lowest = sole.centres[i]
-    x, y = float(lowest[0]), float(lowest[1])
-    yaw = math.atan2(float(R_foot[1, 0]), float(R_foot[0, 0]))
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R_foot.tolist()  # plain floats: cheaper per frame
+    lowest, height = None, math.inf
+    for x, y, z in sole.centres.tolist():
+        h = x * r20 + y * r21 + z * r22
+        if h < height:
+            lowest, height = (x, y, z), h
+    x, y, z = lowest
+    yaw = math.atan2(r10, r00)
     c, s = math.cos(yaw), math.sin(yaw)
-    flat = np.array([c * x - s * y, s * x + c * y])
-    return float(sole.radius - heights[i]), R_foot[:2] @ lowest - flat
+    return sole.radius - height, (r00 * x + r01 * y + r02 * z - (c * x - s * y), r10 * x + r11 * y + r12 * z - (s * x + c * y))
 
 
 @dataclass(frozen=True)
@@ -98,6 +101,7 @@ class TargetBuilder:
         feet: FootConfig = FootConfig(),
     ):
         self.cal = calibration
+        self._scaling = scaling_matrix(calibration)
         self.g1 = g1_proportions()
         self.tilt_share = pelvis_tilt_share
         self.thresholds = contact
@@ -108,7 +112,7 @@ class TargetBuilder:
         self.yaw_lock = np.zeros(2)  # per-foot heading offsets that keep a planted foot from turning
         self._prev_human_yaw: np.ndarray | None = None  # (2,)
         self._prev_human_feet: np.ndarray | None = None  # (2, 2, 3) ankle and toe of each foot
-        self._prev_free_feet: np.ndarray | None = None  # (2, 2) scaled contact points xy before drift
+        self._prev_free_feet: list[tuple[float, float]] | None = None  # each foot's scaled contact point xy before drift
 
     def _contact_weights(self, feet: np.ndarray, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
         """Contact weight of each foot and its clearance (m, human), from ankle and toe points (2, 2, 3).
@@ -116,21 +120,34 @@ class TargetBuilder:
         A foot is planted when its ankle or its toe is low and slow, so rolling onto the toes or
         onto the heel keeps it planted; the weight changes by at most dt / contact_ramp_time a frame.
         """
-        cal = self.cal
-        clearance = feet[..., 2] - np.array([cal.ankle_height, cal.toe_height])  # (2 feet, ankle/toe)
-        if self._prev_human_feet is None or not dt:
-            speed = np.zeros((2, 2))
-        else:
-            speed = np.linalg.norm(feet[..., :2] - self._prev_human_feet[..., :2], axis=-1) / dt
+        cal, th = self.cal, self.thresholds
+        prev = self._prev_human_feet if dt else None
         self._prev_human_feet = feet
-        # judged at the robot's scale, so operators of any size plant their feet at the same moments
-        w = contact_weight(cal.leg_scale * clearance, cal.leg_scale * speed, self.thresholds)
-        contact = np.fmax(w[:, 0], w[:, 1])  # a rig without toes: the ankle's alone
-        if self._contact is not None and dt:
-            step = dt / self.feet.contact_ramp_time
-            contact = np.minimum(np.maximum(contact, self._contact - step), self._contact + step)
+        ramp = dt / self.feet.contact_ramp_time if self._contact is not None and dt else None
+        # scalar math in plain floats over 2 feet x (ankle, toe): numpy's per-call cost dominates arrays this small
+        rows = feet.tolist()
+        before = prev.tolist() if prev is not None else None
+        contact, clearance = np.empty(2), np.empty(2)
+        for f in range(2):
+            weight, low_point = None, None
+            for j, rest in enumerate((cal.ankle_height, cal.toe_height)):
+                x, y, z = rows[f][j]
+                c = z - rest
+                if math.isnan(c):
+                    continue  # a rig without toes: the ankle's alone
+                speed = math.hypot(x - before[f][j][0], y - before[f][j][1]) / dt if before is not None else 0.0
+                # judged at the robot's scale, so operators of any size plant their feet at the same moments
+                w = contact_weight(cal.leg_scale * c, cal.leg_scale * speed, th)
+                weight = w if weight is None else max(weight, w)
+                low_point = c if low_point is None else min(low_point, c)
+            weight = math.nan if weight is None else weight
+            if ramp is not None:
+                last = float(self._contact[f])
+                weight = min(max(weight, last - ramp), last + ramp)
+            contact[f] = weight
+            clearance[f] = math.nan if low_point is None else low_point
         self._contact = contact
-        return contact, np.fmin(clearance[:, 0], clearance[:, 1])
+        return contact, clearance
 
     def _foot_orientations(self, p: dict[str, np.ndarray], heading: float, contact: np.ndarray, dt: float | None) -> list[np.ndarray]:
         """Each foot's target orientation: the human foot's heading and pitch, held and flattened while planted."""
@@ -174,7 +191,7 @@ class TargetBuilder:
         anchor = np.empty(3)
         anchor[:2] = cal.origin_xy + cal.leg_scale * (mid_hip[:2] - cal.origin_xy)
         anchor[2] = g1.ankle_height + cal.leg_scale * (mid_hip[2] - cal.ankle_height)
-        p = scale_keypoints(k, cal, anchor)
+        p = scale_keypoints(k, cal, anchor, self._scaling)
 
         feet = np.stack([[k[KP[f"{s}_ankle"]], k[KP[f"{s}_toe"]]] for s in SIDES])
         contact, clearance = self._contact_weights(feet, dt)
@@ -182,24 +199,30 @@ class TargetBuilder:
         pos: dict[str, np.ndarray] = {}
         ori: dict[str, np.ndarray] = {}
         lateral = p["left_hip"] - p["right_hip"]
-        trunk = _unit(p[MID_SHOULDER] - p[MID_HIP])
-        R_pelvis = frame_from_y_and_z(lateral, (1.0 - self.tilt_share) * _Z + self.tilt_share * trunk)
+        trunk = _unit(tuple((p[MID_SHOULDER] - p[MID_HIP]).tolist()))
+        share = self.tilt_share
+        R_pelvis = frame_from_y_and_z(lateral, (share * trunk[0], share * trunk[1], (1.0 - share) + share * trunk[2]))
         R_torso = frame_from_y_and_z(p["left_shoulder"] - p["right_shoulder"], trunk)
-        heading = float(np.arctan2(R_pelvis[1, 0], R_pelvis[0, 0]))
+        heading = math.atan2(float(R_pelvis[1, 0]), float(R_pelvis[0, 0]))
         R_feet = self._foot_orientations(p, heading, contact, dt)
 
         # planted feet stay put: the whole body shifts by what the planted feet's contact points would slide
-        ankles = np.stack([p[f"{s}_ankle"][:2] for s in SIDES])
         on_floor = [sole_on_floor(R) for R in R_feet]
-        free = ankles + np.stack([offset for _, offset in on_floor])
+        weights = contact.tolist()
+        free = [(float(p[f"{s}_ankle"][0]) + dx, float(p[f"{s}_ankle"][1]) + dy) for s, (_, (dx, dy)) in zip(SIDES, on_floor)]
         if self._prev_free_feet is not None:
-            slide = free - self._prev_free_feet
-            total = float(contact.sum())
-            step = -(contact[:, None] * slide).sum(axis=0) / max(total, 1.0) if total > 0 else np.zeros(2)
+            slide = [(x - px, y - py) for (x, y), (px, py) in zip(free, self._prev_free_feet)]
+            total = weights[0] + weights[1]
+            step = (0.0, 0.0)
+            if total > 0:
+                step = tuple(-(weights[0] * slide[0][a] + weights[1] * slide[1][a]) / max(total, 1.0) for a in range(2))
             self.drift += step
             # what the common shift leaves of each planted foot's slide is held per foot, and fades once lifted
             fade = min(1.0, (dt or 0.0) / self.feet.release_time)
-            self.foot_lock += -contact[:, None] * (slide + step) - ((1.0 - contact) * fade)[:, None] * self.foot_lock
+            for f, c in enumerate(weights):
+                for a in range(2):
+                    lock = float(self.foot_lock[f, a])
+                    self.foot_lock[f, a] = lock + (-c * (slide[f][a] + step[a]) - ((1.0 - c) * fade) * lock)
         self._prev_free_feet = free
         shift = np.array([self.drift[0], self.drift[1], 0.0])
 
