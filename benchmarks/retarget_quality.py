@@ -8,7 +8,9 @@ more than 0.15 m below the scaled human's while both human feet are down; root s
 Clips: ../shared/data/bvh/*.bvh, Debian assimp-testmodels' BVH files when installed, the synthetic fast motions
 on the LAFAN1 rig (tests/retarget/synthetic_lafan1.py), and real LAFAN1 BVH files from the folder named by
 OMNICLONE_LAFAN1_BVH when set (not redistributable: never committed). Each clip is retargeted with the default
-per-joint speed bounds (the motors' velocity limits) and again with the former global 8.5 rad/s bound.
+per-joint speed bounds (the motors' velocity limits) and again with the former global 8.5 rad/s bound. GMR's output
+for the LAFAN1 files (benchmarks/gmr_export.py, run in GMR's own environment) is judged beside ours when
+OMNICLONE_GMR_OUTPUT names its folder.
 """
 
 import os
@@ -28,7 +30,9 @@ import numpy as np  # noqa: E402
 from _report import shared_data, verdict, write_section  # noqa: E402
 from omniclone.demo.config import ASSIMP_BVH_DIR  # noqa: E402
 from omniclone.embodiment import TRACKED_BODY_INDICES  # noqa: E402
+from omniclone.motion.clip import MotionClip  # noqa: E402
 from omniclone.retarget import OFFLINE_CONFIG, follow_quality, load_human_motion, motion_quality, retarget  # noqa: E402
+from omniclone.retarget.quality import speed_outliers  # noqa: E402
 from omniclone.retarget.skeleton import KP  # noqa: E402
 
 TESTS = Path(__file__).resolve().parents[1] / "tests" / "retarget"
@@ -60,6 +64,34 @@ def motions() -> list[tuple[str, object]]:
 
     out += [(f"synthetic {name}", synthetic_motion(name)) for name in CASES]
     return out
+
+
+def gmr_quality(human, result) -> dict | None:
+    """GMR's retargeting of the same file (OMNICLONE_GMR_OUTPUT/<name>.npz from gmr_export.py) through the same checks:
+    its pelvis against our scaled human's pelvis height (`result.targets`), where both human feet are down."""
+    folder = os.environ.get("OMNICLONE_GMR_OUTPUT")
+    path = Path(folder) / f"{Path(human.source).stem}.npz" if folder else None
+    if path is None or not path.is_file():
+        return None
+    data = np.load(path)
+    qpos, fps = data["qpos"], float(data["fps"])
+    clip = MotionClip(fps=fps, root_pos=qpos[:, :3], root_quat=qpos[:, 3:7], joint_pos=qpos[:, 7:], name=human.name, source="gmr")
+    t, ours = np.arange(clip.num_frames) / fps, np.arange(result.clip.num_frames) / result.clip.fps
+    target = np.interp(t, ours, result.targets["pelvis"][:, 2])
+    down = np.interp(t, ours, result.contact.min(axis=1)) > 0.5
+    sunk = (target - clip.root_pos[:, 2])[down]
+    steps = np.linalg.norm(np.diff(clip.root_pos, axis=0), axis=1)
+    return {
+        "quality": motion_quality(clip),
+        "root_outliers": speed_outliers(clip.root_pos, fps),
+        "largest_root_step": float(steps.max()),
+        "pelvis_sunk": float(sunk.max()) if sunk.size else 0.0,
+        "pelvis_sunk_frames": int((sunk > 0.15).sum()),
+        "pelvis_height_error": float(np.abs(target - clip.root_pos[:, 2]).mean()),
+        "root_path": float(np.linalg.norm(np.diff(clip.root_pos[:, :2], axis=0), axis=1).sum()),
+        "frames_per_s": clip.num_frames / float(data["frame_seconds"].sum()),
+        "frames": clip.num_frames,
+    }
 
 
 def human_largest_elbow_step(human, fps=30.0) -> float:
@@ -103,7 +135,8 @@ def main() -> None:
     if not bvh_files():
         print("no BVH files (../shared/data absent, assimp-testmodels not installed): synthetic clips only")
     former = dataclasses.replace(OFFLINE_CONFIG, max_joint_speed=FORMER_BOUND)
-    rows = []
+    load = os.getloadavg()[0]
+    rows, gmr_rows = [], []
     for name, human in clips:
         t = time.thread_time()
         result = retarget(human, fps=50.0)
@@ -116,6 +149,13 @@ def main() -> None:
         human_step = human_largest_elbow_step(human[human.leading_reference_frames():])
         fps = result.clip.num_frames / elapsed
         rows.append((name, human, result, q, q_old, f, f_old, wrist, ankle, wrist_old, human_step, fps))
+        gmr = gmr_quality(human, result)
+        if gmr is not None:
+            gmr_rows.append((name, gmr, f))
+            g = gmr["quality"]
+            print(f"{name} GMR: {gmr['frames']} frames ({gmr['frames_per_s']:.0f} frames/s wall); lowest foot {g.lowest_foot_point * 100:+.2f} cm, "
+                  f"stance speed {g.stance_foot_speed:.3f} m/s, outside limits {g.joints_outside_limits}; root steps > 2 m/s {gmr['root_outliers']}, "
+                  f"pelvis below our scaled human's {gmr['pelvis_sunk'] * 100:.1f} cm; root path {gmr['root_path']:.1f} m")
         print(f"{name}: {human.skeleton.name}, {result.clip.num_frames} frames ({fps:.0f} frames/s CPU); lowest foot {q.lowest_foot_point * 100:+.2f} cm, "
               f"stance speed {q.stance_foot_speed:.3f} m/s, largest 30 Hz step {q.largest_joint_step:.3f} rad ({q.largest_step_joint}; human elbow "
               f"{human_step:.2f}), outside limits {q.joints_outside_limits}; wrist err {wrist * 1000:.1f} mm, ankle {ankle * 1000:.1f} mm; "
@@ -149,13 +189,29 @@ def main() -> None:
             f"| {f.pelvis_height_error * 100:.1f} cm | {f.bound_active_fraction * 100:.1f} % {verdict(f.bound_active_fraction, 0.05, higher_is_better=False)} "
             f"| {f_old.bound_active_fraction * 100:.1f} % | {wrist_old * 1000:.0f} mm | {f.root_path:.1f} / {f.human_hip_path:.1f} m |"
         )
+    for name, gmr, f in gmr_rows:
+        g = gmr["quality"]
+        table.append(
+            f"| {name} (GMR) | lafan1 | {gmr['frames']} (30 Hz) | {g.lowest_foot_point * 100:+.2f} cm {verdict(g.lowest_foot_point, -0.01)} "
+            f"| {g.stance_foot_speed:.3f} m/s {verdict(g.stance_foot_speed, 0.05, higher_is_better=False)} "
+            f"| {g.largest_joint_step:.2f} rad ({g.largest_step_joint}) | | {g.joints_outside_limits} {verdict(-g.joints_outside_limits, 0)} | | {gmr['frames_per_s']:,.0f} (wall) |"
+        )
+        follow.append(
+            f"| {name} (GMR) | {gmr['root_outliers']} / {f.human_hip_outliers} {verdict(f.human_hip_outliers + 2 - gmr['root_outliers'], 0)} "
+            f"| {gmr['largest_root_step'] * 100:.1f} cm | {max(gmr['pelvis_sunk'], 0.0) * 100:.1f} cm {verdict(gmr['pelvis_sunk'], 0.15, higher_is_better=False)} "
+            f"| {gmr['pelvis_height_error'] * 100:.1f} cm | | | | {gmr['root_path']:.1f} / {f.human_hip_path:.1f} m |"
+        )
+    lafan = [name for name, human in clips if human.skeleton.name == "lafan1" and not name.startswith("synthetic")]
+    lafan_note = (f"here: {', '.join(lafan)}, public excerpts of LAFAN1 clips, {sum(h.num_frames for n, h in clips if n in lafan)} "
+                  "frames at 30 Hz in all" if lafan else "none on this machine")
     body = [
         f"Offline `retarget` ({OFFLINE_CONFIG.iterations} extrapolated IK iterations per frame, default `RetargetConfig`) of every clip "
         "available, whole clips, 50 Hz output; a leading T-pose reference frame (CMU) calibrates but is left out. Stance: a sole "
         "sphere within 1 cm of the floor, judged on the robot motion alone; its horizontal speed is the sliding figure. "
         "'synthetic' clips are the fast motions of `tests/retarget/synthetic_lafan1.py` on the LAFAN1 rig (30 fps, cm, y up); "
-        "real LAFAN1 files are included when OMNICLONE_LAFAN1_BVH names a folder of them (none on this machine). The machine "
-        "is shared with other agents' work: frames/s are CPU time of one thread, under that load.",
+        f"real LAFAN1 files are included when OMNICLONE_LAFAN1_BVH names a folder of them ({lafan_note}). The machine "
+        f"is shared with other agents' work: frames/s are CPU time of one thread, under that load (load average "
+        f"{max(load, os.getloadavg()[0]):.1f} on {os.cpu_count()} cores; benchmarks/retarget_streaming.py measures speed on one pinned core).",
         "",
         *table,
         "",
@@ -168,7 +224,8 @@ def main() -> None:
         "",
         "The root travels less than the human's hips by design: the scaled human's root travel and height changes are "
         "multiplied by the leg-length ratio (G1 legs / human legs, ~0.7 for an adult), so strides fit the robot's legs and "
-        "planted feet do not slide. Largest joint steps are the human's own speed (hop push-offs in 01_01, toe-marker flicks "
+        "planted feet do not slide (GMR scales every LAFAN1 actor's root by one factor, 0.9 x 1.75 m / 1.8 m = 0.875, for "
+        "longer strides than the G1's legs take at the human's joint angles, and its stance soles slide faster). Largest joint steps are the human's own speed (hop push-offs in 01_01, toe-marker flicks "
         "in 01_03, punches in Boxing_Toes): per-joint bounds at the motors' limits no longer hold them to 0.28 rad per 30 Hz frame.",
     ]
     if agnostic is not None:
@@ -181,8 +238,12 @@ def main() -> None:
         ]
     body += [
         "",
-        "GMR (YanjieZe/GMR, the issue's anchor retargeter) is not compared here: it is not on PyPI, and this machine reaches "
-        "package registries only, so it cannot be installed.",
+        ("Rows '(GMR)': GMR (YanjieZe/GMR, the issue's anchor retargeter; not on PyPI, installed beside OmniClone in its own "
+         "environment from a checkout) on the same LAFAN1 files through `benchmarks/gmr_export.py`, at the files' 30 Hz; its "
+         "pelvis is judged against our scaled human's pelvis height, its frames/s are wall time per `retarget` call."
+         if gmr_rows else
+         "GMR (YanjieZe/GMR, the issue's anchor retargeter) is compared on LAFAN1 files when OMNICLONE_GMR_OUTPUT names a folder "
+         "of `benchmarks/gmr_export.py` output (run in an environment GMR is installed in; it is not on PyPI)."),
     ]
     write_section("retarget_quality", "Retargeting quality per clip (retargeting issues)", "\n".join(body))
 

@@ -108,3 +108,25 @@ def test_the_old_lift_off_switch_is_gone():
     rolling = _run(frames)
     rate = lambda out: np.abs(np.diff([_yaw_pitch_of(R)[1] for _, _, R in out])).max() / DT  # noqa: E731
     assert rate(flat) > 2.0 * rate(rolling)
+
+
+def test_scaling_matrix_rebuilds_a_complete_frame_as_the_segment_tree_does():
+    """scale_keypoints' one-product path (a complete frame) equals the segment-by-segment path; a frame with a key
+    point missing takes that path, and the missing key point's subtree stays NaN."""
+    from omniclone.retarget.calibration import scale_keypoints, scaling_matrix
+
+    k = standing_keypoints()
+    cal = calibrate(k)
+    rng = np.random.default_rng(3)
+    moved = k + rng.normal(0.0, 0.1, k.shape)
+    anchor = np.array([0.3, -0.2, 0.7])
+    tree = scale_keypoints(moved, cal, anchor)
+    product = scale_keypoints(moved, cal, anchor, scaling_matrix(cal))
+    assert list(product) == list(tree)
+    assert max(float(np.abs(product[n] - tree[n]).max()) for n in tree) < 1e-12
+    assert np.allclose(tree["mid_hip"], anchor)  # the anchor is where the mid-hip goes
+    missing = moved.copy()
+    missing[KP["left_elbow"]] = np.nan
+    held = scale_keypoints(missing, cal, anchor, scaling_matrix(cal))
+    assert np.isnan(held["left_wrist"]).all() and np.isnan(held["left_elbow"]).all()
+    assert np.allclose(held["right_wrist"], tree["right_wrist"])
