@@ -63,7 +63,7 @@ def joint_following(root: Path) -> tuple[int, float]:
 
 
 def main() -> None:
-    from omniclone.collect.sim_backend import FALL_HEIGHT_M
+    from omniclone.runtime.sim_backend import FALL_HEIGHT_M
 
     data = shared_data()
     motion = data / "lafan1_g1" / CLIP if data is not None else None

@@ -54,7 +54,7 @@ def run(label, vcodec, preset, crf, streaming, threads, frames, tmp: Path) -> di
     from lerobot.utils.feature_utils import hw_to_dataset_features
 
     from omniclone.collect import durable
-    from omniclone.collect.interpolation import CameraFrame, FrameTimeline
+    from omniclone.runtime.camera import CameraFrame, FrameTimeline
     from omniclone.collect.layout import ACTION_NAMES, STATE_NAMES
 
     durable.install(min_free_mb=100)

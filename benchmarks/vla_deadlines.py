@@ -56,7 +56,7 @@ class LoadSampler:
 
 def serve(policy, seconds: float, realtime: bool) -> dict:
     from omniclone.collect.controllers import make_controller
-    from omniclone.collect.sim_backend import SimBackend
+    from omniclone.runtime.sim_backend import SimBackend
     from omniclone.vla.executor import ExecutorConfig
     from omniclone.vla.serve import ServeConfig, VLAServer
 

@@ -64,7 +64,7 @@ def recorded(tmp_path_factory) -> dict:
 def _main_thread_keeps_its_scheduling():
     """A test must not leave the main thread real-time: every process started from it later would
     inherit SCHED_FIFO (a training run then hogs a core at real-time priority)."""
-    from omniclone.teleop.rate import current_scheduling, restore_scheduling
+    from omniclone.runtime.rate import current_scheduling, restore_scheduling
 
     before = current_scheduling()
     yield

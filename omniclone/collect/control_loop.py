@@ -40,32 +40,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from omniclone.collect.backend import RobotBackend
+from omniclone.runtime.backend import RobotBackend
 from omniclone.collect.commands import CommandBuffer
 from omniclone.collect.layout import Command
-from omniclone.collect.safety import TargetLimits, Targets
+from omniclone.runtime.safety import TargetLimits, Targets
 from omniclone.controller.base import Controller
 from omniclone.embodiment.state import RobotState
 from omniclone.embodiment.timing import POLICY_DT
 from omniclone.motion.frame import ReferenceFrame
-from omniclone.teleop.rate import set_realtime_priority
+from omniclone.runtime.rate import raise_thread_priority
 
 logger = logging.getLogger(__name__)
 
 DEFAULT_MAX_SLEW: float = 0.01  # hardware: at most 1 % longer ticks while a caller catches up
 LOCKSTEP_AHEAD: int = 3  # lock-step: ticks the loop may run ahead of the caller (covers one 30 Hz camera period)
 MAX_CONSECUTIVE_ERRORS: int = 5
-
-
-def raise_thread_priority(priority: int, name: str) -> bool:
-    """SCHED_FIFO `priority` for the calling thread when the OS allows it (root or CAP_SYS_NICE); True if it took."""
-    if priority <= 0:
-        return False
-    outcome = set_realtime_priority(priority)
-    if not outcome.startswith("SCHED_FIFO"):
-        logger.info("omniclone_g1: %s thread keeps normal priority (%s)", name, outcome)
-        return False
-    return True
 
 
 @dataclass

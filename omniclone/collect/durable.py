@@ -48,7 +48,7 @@ from omniclone.collect.config_omniclone_g1 import ROBOT_TYPE
 from omniclone.collect.errors import RecordingConfigError, RecordingError
 from omniclone.collect.layout import modality
 from omniclone.embodiment.timing import POLICY_HZ
-from omniclone.teleop.rate import current_scheduling, restore_scheduling
+from omniclone.runtime.rate import current_scheduling, restore_scheduling
 
 logger = logging.getLogger(__name__)
 

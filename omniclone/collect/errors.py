@@ -13,6 +13,8 @@ from __future__ import annotations
 import os
 import sys
 
+from omniclone.runtime.backend import BackendError
+
 
 class RecordingError(RuntimeError):
     """A setting, file, socket, device or robot the user must fix; its message says what and how."""
@@ -22,11 +24,11 @@ class RecordingConfigError(RecordingError, ValueError):
     """A `--robot.*` / `--teleop.*` value that is not valid (a ValueError, as draccus expects)."""
 
 
-def recording_error_in(exc: BaseException | None) -> RecordingError | None:
-    """The first `RecordingError` in the chain of `exc` (its causes and contexts), if any."""
+def recording_error_in(exc: BaseException | None) -> RecordingError | BackendError | None:
+    """The first `RecordingError` (or robot back-end `BackendError`) in the chain of `exc` (its causes and contexts), if any."""
     seen = set()
     while exc is not None and id(exc) not in seen:
-        if isinstance(exc, RecordingError):
+        if isinstance(exc, (RecordingError, BackendError)):
             return exc
         seen.add(id(exc))
         exc = exc.__cause__ or exc.__context__

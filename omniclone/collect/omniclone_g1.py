@@ -19,15 +19,15 @@ from typing import Any
 import numpy as np
 from lerobot.robots.robot import Robot
 
-from omniclone.collect import durable, sim_backend, unitree_backend  # noqa: F401  (they register back-ends "sim", "unitree")
-from omniclone.collect.backend import BackendError, make_backend
+from omniclone.collect import durable  # noqa: F401
+from omniclone.runtime.backend import BackendError, make_backend
 from omniclone.collect.commands import CommandBuffer, HoldPolicy
 from omniclone.collect.config_omniclone_g1 import ROBOT_TYPE, OmniCloneG1Config
 from omniclone.collect.control_loop import ControlLoop, SampleQueue, TickSample
 from omniclone.collect.controllers import make_controller
 from omniclone.collect.errors import RecordingConfigError
 from omniclone.collect.layout import ACTION_NAMES, CAMERA_KEY, STATE_NAMES, parse_action, state_vector
-from omniclone.collect.safety import TargetLimits
+from omniclone.runtime.safety import TargetLimits
 from omniclone.embodiment import head as H
 from omniclone.embodiment.actuation import actuation_of
 from omniclone.motion.frame import ReferenceFrame
@@ -68,8 +68,8 @@ def episode_start_pose(mode: str, state, command) -> ReferenceFrame:
 
 def _check_setup(config: OmniCloneG1Config) -> None:
     """The back-end exists and can deliver what the config asks of it (RecordingConfigError otherwise)."""
-    from omniclone.collect.backend import BACKENDS
-    from omniclone.collect.sim_backend import CAMERA_MODES
+    from omniclone.runtime.backend import BACKENDS
+    from omniclone.runtime.sim_backend import CAMERA_MODES
 
     if config.backend not in BACKENDS:
         raise RecordingConfigError(f"robot.backend={config.backend!r}: expected one of {', '.join(sorted(BACKENDS))}")

@@ -20,8 +20,8 @@ from omniclone import rotations as rot
 from omniclone.collect.commands import CommandBuffer, HoldPolicy
 from omniclone.collect.controllers import make_controller
 from omniclone.collect.layout import GROUPS, STATE_DIM, command_from_vector, state_vector
-from omniclone.collect.safety import TargetLimits, Targets
-from omniclone.collect.sim_backend import FALL_HEIGHT_M, FirstOrderHands
+from omniclone.runtime.safety import TargetLimits, Targets
+from omniclone.runtime.sim_backend import FALL_HEIGHT_M, FirstOrderHands
 from omniclone.embodiment.actuation import actuation_of
 from omniclone.embodiment.bodies import FEET
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, DEFAULT_ROOT_HEIGHT

@@ -75,7 +75,7 @@ class UdpFrameSource:
         self._running = False
 
     def latest(self) -> ReferenceFrame | None:
-        from omniclone.teleop.clock import monotonic_ns
+        from omniclone.runtime.clock import monotonic_ns
 
         now = monotonic_ns()
         tick = self.buffer.tick(now)

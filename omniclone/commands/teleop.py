@@ -128,13 +128,14 @@ def _key(args) -> bytes | None:
 
 def _serve(args: argparse.Namespace) -> int:
     import time
+    from types import SimpleNamespace
     from pathlib import Path
 
     from omniclone.cli import CommandError
     from omniclone.teleop.address import format_endpoint, is_loopback, resolve_host
     from omniclone.teleop.controllers import DEFAULT_CONTROLLER, make_controller, parse_options
     from omniclone.teleop.receiver import ReceiverConfig
-    from omniclone.teleop.robot import make_robot
+    from omniclone.runtime.backend import BackendError, make_backend
     from omniclone.teleop.phase import PhaseLockConfig
     from omniclone.teleop.server import ServerConfig, TeleopServer
     from omniclone.teleop.supervisor import SupervisorConfig
@@ -167,12 +168,16 @@ def _serve(args: argparse.Namespace) -> int:
     )
     from omniclone.embodiment.actuation import actuation_of
 
-    robot = make_robot(args.robot, actuation_of(controller))
+    robot = make_backend(SimpleNamespace(backend=args.robot, camera="none"), actuation_of(controller))
+    try:
+        robot.connect()
+    except BackendError as exc:
+        raise CommandError(str(exc)) from None
     try:
         server = TeleopServer(config, controller, robot, summary_stream=None if args.quiet else sys.stderr)
         address = server.open()
     except (ValueError, OSError) as exc:
-        robot.close()
+        robot.disconnect()
         raise CommandError(str(exc)) from None
     auth = "authenticated (HMAC-SHA256)" if server.receiver.require_auth else "unauthenticated"
     print(
@@ -186,7 +191,7 @@ def _serve(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         report = server.report()
     finally:
-        robot.close()
+        robot.disconnect()
     if args.realtime:
         print(f"priority: loop {report['priority']}, receiver {report['receiver_priority']}")
     rx = report["receiver"]

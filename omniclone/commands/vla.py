@@ -145,7 +145,7 @@ def _serve(args: argparse.Namespace) -> int:
         raise CommandError(str(exc)) from None
     if args.duration is not None and args.duration <= 0:
         raise CommandError(f"--duration must be positive, got {args.duration}")
-    from omniclone.collect.backend import BACKENDS, BackendError, make_backend
+    from omniclone.runtime.backend import BACKENDS, BackendError, make_backend
     from omniclone.collect.config_omniclone_g1 import OmniCloneG1Config
     from omniclone.collect.controllers import make_controller
     from omniclone.unitree.config import UnitreeBackendConfig

@@ -17,7 +17,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from omniclone.teleop.address import family_of
-from omniclone.teleop.clock import monotonic_ns
+from omniclone.runtime.clock import monotonic_ns
 from omniclone.teleop.wire import HEADER, MAGIC, MAX_PACKET_BYTES, VERSION
 
 

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.teleop.address import family_of, format_endpoint
-from omniclone.teleop.clock import clock_domain_id, monotonic_ns
-from omniclone.teleop.rate import FixedRateClock, current_scheduling, restore_scheduling, set_realtime_priority, set_timer_slack
+from omniclone.runtime.clock import clock_domain_id, monotonic_ns
+from omniclone.runtime.rate import FixedRateClock, current_scheduling, restore_scheduling, set_realtime_priority, set_timer_slack
 from omniclone.teleop.sources import ReferenceSource
 from omniclone.teleop.wire import PacketMeta, encode
 

@@ -19,17 +19,20 @@ from typing import TextIO
 import numpy as np
 
 from omniclone.controller.base import Controller
+from omniclone.embodiment import head as H
 from omniclone.embodiment.g1 import joint_limits
+from omniclone.embodiment.hands import HAND_DEFAULT
 from omniclone.embodiment.timing import POLICY_HZ
 from omniclone.teleop.address import format_endpoint
 from omniclone.teleop.buffer import DEFAULT_DEPTH, BufferTick, FrameBuffer
-from omniclone.teleop.clock import monotonic_ns
+from omniclone.runtime.clock import monotonic_ns
 from omniclone.teleop.latency import LatencyStats
-from omniclone.teleop.rate import DEFAULT_SPIN_S, FixedRateClock, current_scheduling, restore_scheduling, set_realtime_priority, set_timer_slack
+from omniclone.runtime.rate import DEFAULT_SPIN_S, FixedRateClock, current_scheduling, restore_scheduling, set_realtime_priority, set_timer_slack
 from omniclone.teleop.receiver import Receiver, ReceiverConfig
 from omniclone.teleop.phase import PhaseLock, PhaseLockConfig
 from omniclone.embodiment.frame_kinematics import FrameKinematics
-from omniclone.teleop.robot import TeleopRobot
+from omniclone.runtime.backend import RobotBackend
+from omniclone.runtime.safety import Targets
 from omniclone.teleop.supervisor import TRACKING, ReferenceSupervisor, SupervisorConfig
 
 
@@ -69,7 +72,7 @@ class TeleopServer:
         self,
         config: ServerConfig,
         controller: Controller,
-        robot: TeleopRobot,
+        robot: RobotBackend,
         *,
         kinematics: FrameKinematics | None = None,
         summary_stream: TextIO | None = sys.stderr,
@@ -93,6 +96,8 @@ class TeleopServer:
         self.last_controller_error = ""
         self.priority = "normal priority"
         self._limits = joint_limits()
+        self._head = H.HEAD_DEFAULT.copy()
+        self._hands = HAND_DEFAULT.copy()
         self._log: TextIO | None = None
         self._started_ns = 0
 
@@ -121,7 +126,7 @@ class TeleopServer:
             sys.setswitchinterval(cfg.switch_interval_s)
         self._open_log()
         horizon = int(getattr(self.controller, "horizon", 0))
-        state = self.robot.state()
+        state = self.robot.read_state()
         supervisor = self.supervisor = ReferenceSupervisor(cfg.supervisor, state, self.kinematics)
         window = supervisor.step(monotonic_ns(), BufferTick(None, False, 0, [], 0), None, state, horizon)
         self.controller.reset(state, window)
@@ -156,14 +161,16 @@ class TeleopServer:
                     self.last_controller_error = repr(exc)
                 t_policy = monotonic_ns()
                 t_pd = monotonic_ns()
-                self.robot.command(targets, head)
+                if head is not None:
+                    self._head = np.asarray(head, float)
+                self.robot.write_targets(Targets(targets, self._head, self._hands))
                 tracked = btick.current
                 stages = None
                 if btick.fresh and supervisor.mode == TRACKING and tracked is not None:
                     tracked.stamps.policy = t_policy
                     tracked.stamps.pd_target = t_pd
                     stages = self.stats.add_frame(tracked.stamps)
-                state = self.robot.state()
+                state = self.robot.read_state()
                 self.stats.add_tick(tick.lateness_ns, None if previous_woke is None else now - previous_woke)
                 previous_woke = now
                 seqno = tracked.sequence if tracked is not None else None

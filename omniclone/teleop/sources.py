@@ -20,7 +20,7 @@ from omniclone.motion.clip import MotionClip
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.retarget import BodyStreamError, StreamingRetargeter, decode_body_pose, load_human_motion
 from omniclone.teleop.address import family_of
-from omniclone.teleop.clock import monotonic_ns
+from omniclone.runtime.clock import monotonic_ns
 
 SOURCES: tuple[str, ...] = ("motion", "bvh", "stream")
 

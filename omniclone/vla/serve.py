@@ -24,14 +24,14 @@ from typing import TextIO
 import numpy as np
 
 from omniclone.embodiment.actuation import actuation_of
-from omniclone.collect.backend import RobotBackend
-from omniclone.collect.control_loop import raise_thread_priority
+from omniclone.runtime.backend import RobotBackend
+from omniclone.runtime.rate import raise_thread_priority
 from omniclone.collect.layout import state_vector
-from omniclone.collect.safety import TargetLimits, Targets
+from omniclone.runtime.safety import TargetLimits, Targets
 from omniclone.controller.base import Controller
 from omniclone.embodiment import head as H
 from omniclone.embodiment.timing import POLICY_HZ
-from omniclone.teleop.rate import DEFAULT_SPIN_S, FixedRateClock, set_timer_slack
+from omniclone.runtime.rate import DEFAULT_SPIN_S, FixedRateClock, set_timer_slack
 from omniclone.vla.action_space import ActionSpace
 from omniclone.vla.executor import ChunkExecutor, ChunkRecord, ExecutorConfig
 from omniclone.vla.fk_bridge import FKBridge

@@ -8,10 +8,10 @@ import pytest
 
 from omniclone import rotations as rot
 from omniclone.collect.commands import CommandBuffer, HoldPolicy
-from omniclone.collect.interpolation import CameraFrame, FrameTimeline
+from omniclone.runtime.camera import CameraFrame, FrameTimeline
 from omniclone.collect.layout import default_command
-from omniclone.collect.safety import TargetLimits, Targets
-from omniclone.collect.synthetic_camera import decode_time, fit_blend, synthetic_frame
+from omniclone.runtime.safety import TargetLimits, Targets
+from omniclone.runtime.synthetic_camera import decode_time, fit_blend, synthetic_frame
 from omniclone.embodiment import DEFAULT_JOINT_POS, EFFORT_LIMIT, KP, RobotState, joint_limits
 from omniclone.embodiment import head as H
 

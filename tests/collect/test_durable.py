@@ -11,7 +11,7 @@ import pytest
 
 from omniclone.collect.durable import STAGING_DIR, DatasetStorageError, check_storage
 from omniclone.collect.layout import ACTION_NAMES, STATE_NAMES
-from omniclone.collect.synthetic_camera import synthetic_frame
+from omniclone.runtime.synthetic_camera import synthetic_frame
 from tests.collect.conftest import REPO_ID, record_and_kill
 
 

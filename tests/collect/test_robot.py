@@ -9,7 +9,7 @@ import pytest
 
 from omniclone.collect import OmniCloneG1, OmniCloneG1Config, OmniCloneTeleop, OmniCloneTeleopConfig
 from omniclone.collect.layout import STATE_NAMES, ActionError, default_command
-from omniclone.collect.synthetic_camera import decode_time, fit_blend
+from omniclone.runtime.synthetic_camera import decode_time, fit_blend
 from omniclone.embodiment import DEFAULT_JOINT_POS
 
 
@@ -122,7 +122,7 @@ def test_recorded_images_are_the_right_blends_at_50hz(tmp_path):
 
 
 def test_rendered_camera_comes_from_the_worker_process_and_a_failed_start_is_reported():
-    from omniclone.collect.sim_backend import SimBackend
+    from omniclone.runtime.sim_backend import SimBackend
 
     import os
 
@@ -145,8 +145,8 @@ def test_rendered_camera_comes_from_the_worker_process_and_a_failed_start_is_rep
 
 
 def test_sim_backend_stats_count_the_falls_of_the_pelvis():
-    from omniclone.collect.safety import Targets
-    from omniclone.collect.sim_backend import FALL_HEIGHT_M, SimBackend
+    from omniclone.runtime.safety import Targets
+    from omniclone.runtime.sim_backend import FALL_HEIGHT_M, SimBackend
     from omniclone.embodiment.hands import HAND_DEFAULT
 
     backend = SimBackend(camera="none")

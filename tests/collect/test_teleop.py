@@ -78,7 +78,7 @@ def test_udp_source_delivers_sent_frames_and_stands_when_the_stream_stops():
             teleop.get_action()
         clip = swaying_clip(seconds=1.0)
         sender = Sender(("127.0.0.1", port))
-        from omniclone.teleop.clock import monotonic_ns
+        from omniclone.runtime.clock import monotonic_ns
 
         for k in range(25):
             sender.send(clip.frame(k), monotonic_ns())

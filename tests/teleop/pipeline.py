@@ -10,7 +10,7 @@ from omniclone.controller import JointReplayController
 from omniclone.teleop.faults import FaultConfig, FaultRelay
 from omniclone.teleop.phase import PhaseLockConfig
 from omniclone.teleop.receiver import ReceiverConfig
-from omniclone.teleop.robot import SimRobot
+from omniclone.runtime.sim_backend import SimBackend
 from omniclone.teleop.sender import SendReport, Sender, stream
 from omniclone.teleop.server import ServerConfig, TeleopServer
 from omniclone.teleop.sources import MotionSource
@@ -53,6 +53,11 @@ class Pipeline:
         return {s: t - (self.first_capture_deadline_ns + (s - first) * PERIOD_NS) for s, t in self.sender.captured_ns.items()}
 
 
+def _connected(backend: SimBackend) -> SimBackend:
+    backend.connect()
+    return backend
+
+
 def run_pipeline(
     send_s: float,
     *,
@@ -68,7 +73,7 @@ def run_pipeline(
         ServerConfig(receiver=ReceiverConfig(listen=("127.0.0.1", 0)), supervisor=supervisor, buffer_frames=buffer_frames, keep_history=True, realtime=REALTIME,
                      phase_lock=PhaseLockConfig(enabled=phase_lock)),
         JointReplayController(),
-        SimRobot(),
+        _connected(SimBackend(camera="none")),
         summary_stream=None,
     )
     source = MotionSource(swaying_clip(seconds=3.0), 50.0, loop=True)  # before the loop starts: it is compute under the GIL

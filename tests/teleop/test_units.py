@@ -9,8 +9,8 @@ from omniclone.embodiment import DEFAULT_JOINT_POS
 from omniclone.sim import G1Sim
 from omniclone.teleop import sequence as seq
 from omniclone.teleop.buffer import BufferTick, FrameBuffer, FrameStamps
-from omniclone.teleop.clock import ClockMap, clock_domain_id
-from omniclone.teleop.rate import FixedRateClock
+from omniclone.runtime.clock import ClockMap, clock_domain_id
+from omniclone.runtime.rate import FixedRateClock
 from omniclone.teleop.supervisor import SAFE_HOLD, TRACKING, ReferenceSupervisor, SupervisorConfig
 from tests.helpers import swaying_clip
 
@@ -175,7 +175,7 @@ def test_receiver_fills_what_the_sender_left_out():
 def test_a_realtime_sending_loop_gives_the_main_thread_its_scheduling_back():
     import os
 
-    from omniclone.teleop.rate import current_scheduling
+    from omniclone.runtime.rate import current_scheduling
     from omniclone.teleop.sender import Sender, stream
     from omniclone.teleop.sources import MotionSource
 

@@ -7,7 +7,7 @@ import pytest
 
 from omniclone.embodiment import joint_limits
 from omniclone.teleop import wire
-from omniclone.teleop.clock import clock_domain_id
+from omniclone.runtime.clock import clock_domain_id
 from omniclone.teleop.wire import FLAG_BODIES, FLAG_HAND, FLAG_HEAD, FLAG_MAC, FLAG_VELOCITIES, PacketMeta, WireError, decode, encode, packet_size
 from tests.helpers import swaying_clip
 

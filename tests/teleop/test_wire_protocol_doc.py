@@ -13,7 +13,7 @@ from omniclone.embodiment.g1 import DEFAULT_JOINT_POS
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.teleop import wire
 from omniclone.teleop.buffer import FrameBuffer
-from omniclone.teleop.clock import clock_domain_id
+from omniclone.runtime.clock import clock_domain_id
 from omniclone.teleop.receiver import Receiver, ReceiverConfig
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "wire_protocol.md"

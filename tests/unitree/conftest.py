@@ -34,7 +34,7 @@ def domain_id() -> int:
 
 
 def targets(joints) -> SimpleNamespace:
-    """What the robot's control loop hands a back-end (`collect.safety.Targets`): joints, head, hands."""
+    """What the robot's control loop hands a back-end (`runtime.safety.Targets`): joints, head, hands."""
     return SimpleNamespace(joints=np.asarray(joints, dtype=np.float64), head=None, hands=None)
 
 

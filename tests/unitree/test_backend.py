@@ -14,7 +14,8 @@ import pytest
 
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, JOINT_NAMES, KD, KP
 from omniclone.sim.g1sim import G1Sim, G1SimConfig
-from omniclone.unitree.backend import UnitreeBackend, UnitreeBackendConfig, UnitreeBackendError, minimum_jerk
+from omniclone.runtime.backend import BackendError
+from omniclone.runtime.unitree_backend import UnitreeBackend, UnitreeBackendConfig, minimum_jerk
 from omniclone.unitree.bridge import BridgeConfig, SimBridge, gantry_model
 from omniclone.unitree.idl import TOPIC_LOWCMD, TOPIC_LOWSTATE, LowCmd_, LowState_
 from omniclone.unitree.lowlevel import LOWCMD, LOWSTATE, is_damping, joint_command
@@ -221,7 +222,7 @@ def test_silent_control_loop_makes_the_robot_damp(domain_id):
 
 def test_connect_fails_clearly_without_a_robot(domain_id):
     robot = _robot(domain_id, connect_timeout_s=0.5)
-    with pytest.raises(UnitreeBackendError, match="no valid rt/lowstate on interface 'lo'.*sim-bridge"):
+    with pytest.raises(BackendError, match="no valid rt/lowstate on interface 'lo'.*sim-bridge"):
         robot.connect()
 
 
@@ -230,7 +231,7 @@ def test_second_controller_is_refused(domain_id):
     first, second = _robot(domain_id, startup_s=0.2), _robot(domain_id)
     try:
         first.connect()
-        with pytest.raises(UnitreeBackendError, match="other publisher"):
+        with pytest.raises(BackendError, match="other publisher"):
             second.connect()
     finally:
         first.disconnect()

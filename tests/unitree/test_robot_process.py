@@ -22,7 +22,7 @@ ROBOT = textwrap.dedent(
     import sys, time
     from types import SimpleNamespace
     from omniclone.embodiment.g1 import DEFAULT_JOINT_POS
-    from omniclone.unitree.backend import UnitreeBackend, UnitreeBackendConfig
+    from omniclone.runtime.unitree_backend import UnitreeBackend, UnitreeBackendConfig
     robot = UnitreeBackend(UnitreeBackendConfig(interface="lo", dds_domain_id=int(sys.argv[1]), startup_s=0.2))
     robot.connect()
     print("tracking", flush=True)

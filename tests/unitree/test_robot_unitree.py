@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from omniclone.collect import OmniCloneG1, OmniCloneG1Config
-from omniclone.collect.backend import BackendError
+from omniclone.runtime.backend import BackendError
 from omniclone.collect.layout import default_command
 from omniclone.embodiment import DEFAULT_JOINT_POS
 from omniclone.unitree.bridge import BridgeConfig, SimBridge

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from omniclone.collect.sim_backend import SimBackend
+from omniclone.runtime.sim_backend import SimBackend
 from omniclone.controller.base import JointReplayController
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS
 from omniclone.vla.executor import ExecutorConfig

@@ -11,12 +11,15 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import logging
 import os
 import sys
 import time
 from dataclasses import dataclass
 
-from omniclone.teleop.clock import monotonic_ns
+from omniclone.runtime.clock import monotonic_ns
+
+logger = logging.getLogger(__name__)
 
 DEFAULT_SPIN_S: float = 0.0008
 _PR_SET_TIMERSLACK = 29
@@ -119,3 +122,14 @@ def set_realtime_priority(priority: int = 50) -> str:
     except OSError as exc:
         return f"SCHED_FIFO refused ({exc.strerror}); running at normal priority"
     return f"SCHED_FIFO priority {min(priority, top)}"
+
+
+def raise_thread_priority(priority: int, name: str) -> bool:
+    """SCHED_FIFO `priority` for the calling thread when the OS allows it (root or CAP_SYS_NICE); True if it took."""
+    if priority <= 0:
+        return False
+    outcome = set_realtime_priority(priority)
+    if not outcome.startswith("SCHED_FIFO"):
+        logger.info("omniclone: %s thread keeps normal priority (%s)", name, outcome)
+        return False
+    return True

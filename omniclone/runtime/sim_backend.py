@@ -34,11 +34,10 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from omniclone.collect.backend import register_backend
-from omniclone.collect.control_loop import raise_thread_priority
-from omniclone.collect.interpolation import CameraFrame, FrameTimeline
-from omniclone.collect.safety import Targets
-from omniclone.collect.synthetic_camera import synthetic_frame
+from omniclone.runtime.camera import CameraFrame, FrameTimeline
+from omniclone.runtime.rate import raise_thread_priority
+from omniclone.runtime.safety import Targets
+from omniclone.runtime.synthetic_camera import synthetic_frame
 from omniclone.embodiment import head as H
 from omniclone.embodiment.hands import HAND_DEFAULT
 from omniclone.embodiment.state import RobotState
@@ -96,7 +95,7 @@ class _Capture:
 
 
 class SimBackend:
-    """The simulated G1 behind the `RobotBackend` interface (see `omniclone.collect.backend`)."""
+    """The simulated G1 behind the `RobotBackend` interface (see `omniclone.runtime.backend`)."""
 
     max_clock_slew = 3.0  # simulation time may run up to 4x slower than wall time when the CPU is starved
 
@@ -273,12 +272,12 @@ def _normal_scheduling(pid: int) -> None:
         os.sched_setscheduler(pid, os.SCHED_OTHER, os.sched_param(0))
 
 
-def _from_config(config: Any, actuation: ActuationModel = MJLAB_ACTUATION) -> SimBackend:
+def from_config(config: Any, actuation: ActuationModel = MJLAB_ACTUATION) -> SimBackend:
+    """The sim back-end a robot config asks for (`camera`, `camera_fps`, `hand_time_constant_s`, ...; absent fields: no camera)."""
     # The camera thread runs just below the control thread: a robot's camera outranks other programs.
-    return SimBackend(camera=config.camera, camera_hz=config.camera_fps, hand_time_constant_s=config.hand_time_constant_s,
-                      camera_priority=max(0, config.control_thread_priority - 1), camera_process=config.camera_process,
-                      capture_depth=16 if config.sim_clock == "lockstep" else 3,  # lock-step waits for frames, never drops them
+    return SimBackend(camera=getattr(config, "camera", "none"), camera_hz=getattr(config, "camera_fps", CAMERA_HZ),
+                      hand_time_constant_s=getattr(config, "hand_time_constant_s", 0.1),
+                      camera_priority=max(0, getattr(config, "control_thread_priority", 0) - 1),
+                      camera_process=getattr(config, "camera_process", True),
+                      capture_depth=16 if getattr(config, "sim_clock", "wall") == "lockstep" else 3,  # lock-step waits for frames, never drops them
                       actuation=actuation)
-
-
-register_backend("sim", _from_config)

@@ -1,6 +1,6 @@
-"""Back-end `unitree` of the LeRobot robot `omniclone_g1`: the real G1 (or `omniclone sim-bridge`) over DDS.
+"""Back-end `unitree`: the real G1 (or `omniclone sim-bridge`) over DDS, for every loop of `runtime.loop`.
 
-It implements the robot's `RobotBackend` interface (`omniclone.collect.backend`) without importing it:
+It implements `RobotBackend` (`omniclone.runtime.backend`) and raises its `BackendError`:
 `connect`, `disconnect`, `read_state`, `read_hands`, `write_targets(targets)` (anything with `.joints`
 (29,), `.head` (2,), `.hands` (12,)), `camera`, `camera_shape`, `stats`, `max_clock_slew`.
 
@@ -35,6 +35,7 @@ from omniclone.embodiment.actuation import MJLAB_ACTUATION, ActuationModel
 from omniclone.embodiment.g1 import NUM_JOINTS
 from omniclone.embodiment.state import RobotState
 from omniclone.embodiment.timing import POLICY_DT
+from omniclone.runtime.backend import BackendError
 from omniclone.unitree.config import UnitreeBackendConfig
 from omniclone.unitree.lowlevel import LowLevelClient, damping_command, joint_command, robot_state, tilt_of
 
@@ -43,10 +44,6 @@ logger = logging.getLogger(__name__)
 PHASES: tuple[str, ...] = ("disconnected", "startup", "hold", "track", "damping")
 NUM_HAND_JOINTS: int = 12
 SUPERVISOR_HZ: float = 100.0
-
-
-class UnitreeBackendError(RuntimeError):
-    """The robot could not be brought up (no state, another controller on rt/lowcmd, start-up aborted)."""
 
 
 def minimum_jerk(s: float) -> float:
@@ -87,13 +84,19 @@ class UnitreeBackend:
     # -- lifecycle ------------------------------------------------------------------------------------
 
     def connect(self) -> None:
+        try:
+            self._connect()
+        except BackendError as exc:
+            raise BackendError(f"unitree back-end on {self.config.interface!r}: {exc}") from exc
+
+    def _connect(self) -> None:
         cfg = self.config
         self.client = LowLevelClient(cfg.interface, cfg.dds_domain_id)
         first = self.client.wait_state(cfg.connect_timeout_s)
         if first is None:
             self.client.close()
             self.client = None
-            raise UnitreeBackendError(
+            raise BackendError(
                 f"unitree: no valid rt/lowstate on interface {cfg.interface!r} (DDS domain {cfg.dds_domain_id}) within "
                 f"{cfg.connect_timeout_s} s; is the robot on (or `omniclone sim-bridge --interface {cfg.interface}` running)?"
             )
@@ -103,7 +106,7 @@ class UnitreeBackend:
         if others:
             self.client.close()
             self.client = None
-            raise UnitreeBackendError(
+            raise BackendError(
                 f"unitree: {others} other publisher(s) on rt/lowcmd (the robot's own controller?); put the G1 in debug "
                 "mode (damping, then L2+R2 on the remote) before connecting"
             )
@@ -131,7 +134,7 @@ class UnitreeBackend:
             time.sleep(max(0.0, due - time.perf_counter()))
         with self._lock:
             if self.phase != "startup":
-                raise UnitreeBackendError(f"unitree: start-up aborted, the robot is in damping ({self.damp_reason})")
+                raise BackendError(f"unitree: start-up aborted, the robot is in damping ({self.damp_reason})")
             self.phase = "hold"
 
     def disconnect(self) -> None:
@@ -277,5 +280,6 @@ class UnitreeBackend:
 
 
 def from_robot_config(config: Any, actuation: ActuationModel | None = None) -> UnitreeBackend:
-    """Factory for `register_backend("unitree", ...)`: the robot config carries `unitree: UnitreeBackendConfig`."""
-    return UnitreeBackend(getattr(config, "unitree", None) or UnitreeBackendConfig(), actuation or MJLAB_ACTUATION)
+    """The `unitree` entry of `BACKENDS`: a robot config carrying `unitree: UnitreeBackendConfig`, or that config itself."""
+    cfg = config if isinstance(config, UnitreeBackendConfig) else getattr(config, "unitree", None) or UnitreeBackendConfig()
+    return UnitreeBackend(cfg, actuation or MJLAB_ACTUATION)

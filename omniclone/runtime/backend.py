@@ -1,6 +1,6 @@
-"""Robot back-ends of `omniclone_g1`: what its 50 Hz control loop needs from a G1, simulated or real.
+"""Robot back-ends: what every 50 Hz loop (`teleop serve`, `omniclone_g1`, `vla-serve`) needs from a G1, simulated or real.
 
-A back-end is a class with this interface (`RobotBackend`); the control loop calls it from its own
+A back-end is a class with this interface (`RobotBackend`); the loop kernel (`runtime.loop`) calls it from its own
 thread, one tick every 20 ms, in this order: `read_state`, `read_hands`, then `write_targets`.
 
 - `connect()`: bring the robot up (open the transport, start the head camera). After it returns,
@@ -15,7 +15,7 @@ thread, one tick every 20 ms, in this order: `read_state`, `read_hands`, then `w
   2 head joints, 12 hand joints), already inside the joint and torque limits. The simulated back-end
   advances its physics by one period here; a hardware back-end sends them and returns at once.
 - `camera: FrameTimeline | None`: where the back-end pushes head-camera frames, each stamped with
-  its capture time on the robot clock (`interpolation.CameraFrame`); None without a camera.
+  its capture time on the robot clock (`runtime.camera.CameraFrame`); None without a camera.
 - `camera_shape: tuple[int, int, int]`: (height, width, 3) of those frames.
 - `stats() -> dict`: counters worth reporting (frames captured/dropped, transport errors, ...).
 - optional `fault: str | None`: set (to the reason) once the robot faulted and is damping for good;
@@ -26,9 +26,10 @@ thread, one tick every 20 ms, in this order: `read_state`, `read_hands`, then `w
 - optional `max_clock_slew: float` (default 0.01): how much longer than 20 ms a tick may be made
   while the caller catches up (see `control_loop`); the simulator allows 3.0.
 
-Back-ends are found by name in `BACKENDS` (`register_backend(name, factory)`); the factory takes the
-robot's `OmniCloneG1Config`. `sim` (the embedded default) is `SimBackend`; the Unitree DDS back-end
-registers itself as `unitree`.
+Back-ends are found by name in `BACKENDS` (`register_backend(name, factory)`); the factory takes a
+config object with the fields it reads (`omniclone_g1`'s `OmniCloneG1Config`, or `SimBackendOptions` /
+`UnitreeBackendConfig` from the commands) and the controller's actuation model. `sim` is `SimBackend`,
+`unitree` the DDS back-end; each module is imported only when its back-end is built (DDS loads lazily).
 """
 
 from __future__ import annotations
@@ -38,15 +39,14 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from omniclone.collect.errors import RecordingError
-from omniclone.collect.interpolation import FrameTimeline
-from omniclone.collect.safety import Targets
+from omniclone.runtime.camera import FrameTimeline
+from omniclone.runtime.safety import Targets
 from omniclone.embodiment.actuation import MJLAB_ACTUATION, ActuationModel
 from omniclone.embodiment.state import RobotState
 
 
-class BackendError(RecordingError):
-    """A back-end could not connect or lost its robot."""
+class BackendError(RuntimeError):
+    """A back-end could not connect or lost its robot (its message says what and how to fix it)."""
 
 
 @runtime_checkable
@@ -67,7 +67,19 @@ class RobotBackend(Protocol):
     def stats(self) -> dict[str, Any]: ...
 
 
-BACKENDS: dict[str, Callable[[Any, ActuationModel], RobotBackend]] = {}
+def _sim(config: Any, actuation: ActuationModel) -> RobotBackend:
+    from omniclone.runtime.sim_backend import from_config
+
+    return from_config(config, actuation)
+
+
+def _unitree(config: Any, actuation: ActuationModel) -> RobotBackend:
+    from omniclone.runtime.unitree_backend import from_robot_config
+
+    return from_robot_config(config, actuation)
+
+
+BACKENDS: dict[str, Callable[[Any, ActuationModel], RobotBackend]] = {"sim": _sim, "unitree": _unitree}
 
 
 def register_backend(name: str, factory: Callable[[Any, ActuationModel], RobotBackend]) -> None:
@@ -79,6 +91,6 @@ def make_backend(config: Any, actuation: ActuationModel = MJLAB_ACTUATION) -> Ro
     """The configured back-end, its PD set up for `actuation` (the controller's model: `actuation_of(controller)`)."""
     if config.backend not in BACKENDS:
         raise BackendError(
-            f"omniclone_g1: unknown backend {config.backend!r}; available: {', '.join(sorted(BACKENDS))}"
+            f"unknown robot back-end {config.backend!r}; available: {', '.join(sorted(BACKENDS))}"
         )
     return BACKENDS[config.backend](config, actuation)
