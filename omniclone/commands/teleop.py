@@ -34,8 +34,10 @@ def register(subparsers) -> None:
         ),
     )
     serve.add_argument("--listen", default=DEFAULT_ENDPOINT, metavar="HOST:PORT", help=f"address to listen on (default {DEFAULT_ENDPOINT}, loopback only)")
-    serve.add_argument("--robot", default="sim", choices=("sim",), help="robot to drive (default: sim, the MuJoCo G1; a real G1: lerobot-teleoperate "
-                       "--robot.type=omniclone_g1 --robot.backend=unitree --teleop.source=udp)")
+    serve.add_argument("--robot", default="sim", choices=("sim", "unitree"), help="robot to drive: sim (default, the MuJoCo G1) or unitree "
+                       "(a G1 over DDS, or `omniclone sim-bridge`; it moves to the default pose at start and damps on faults)")
+    serve.add_argument("--interface", default="lo", help="network interface facing the G1 for --robot unitree (default lo: a sim-bridge here)")
+    serve.add_argument("--dds-domain", type=int, default=0, metavar="ID", help="DDS domain id for --robot unitree (default 0)")
     serve.add_argument("--controller", metavar="SPEC",
                        help="policy spec: default (the shipped transformer tracker), tracker:FILE.onnx, twist2:FILE.onnx[?drift=G], "
                        "replay (PD to the reference joints), hold, or module:package.module:Class; the robot's PD follows its actuation model")
@@ -128,14 +130,14 @@ def _key(args) -> bytes | None:
 
 def _serve(args: argparse.Namespace) -> int:
     import time
-    from types import SimpleNamespace
     from pathlib import Path
 
     from omniclone.cli import CommandError
     from omniclone.teleop.address import format_endpoint, is_loopback, resolve_host
     from omniclone.teleop.controllers import DEFAULT_CONTROLLER, make_controller, parse_options
     from omniclone.teleop.receiver import ReceiverConfig
-    from omniclone.runtime.backend import BackendError, make_backend
+    from omniclone.runtime.backend import BackendConfig, BackendError, make_backend
+    from omniclone.unitree.config import UnitreeBackendConfig
     from omniclone.teleop.phase import PhaseLockConfig
     from omniclone.teleop.server import ServerConfig, TeleopServer
     from omniclone.teleop.supervisor import SupervisorConfig
@@ -168,7 +170,8 @@ def _serve(args: argparse.Namespace) -> int:
     )
     from omniclone.embodiment.actuation import actuation_of
 
-    robot = make_backend(SimpleNamespace(backend=args.robot, camera="none"), actuation_of(controller))
+    robot = make_backend(BackendConfig(backend=args.robot, unitree=UnitreeBackendConfig(interface=args.interface, dds_domain_id=args.dds_domain)),
+                         actuation_of(controller))
     try:
         robot.connect()
     except BackendError as exc:

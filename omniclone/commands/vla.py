@@ -145,8 +145,7 @@ def _serve(args: argparse.Namespace) -> int:
         raise CommandError(str(exc)) from None
     if args.duration is not None and args.duration <= 0:
         raise CommandError(f"--duration must be positive, got {args.duration}")
-    from omniclone.runtime.backend import BACKENDS, BackendError, make_backend
-    from omniclone.collect.config_omniclone_g1 import OmniCloneG1Config
+    from omniclone.runtime.backend import BACKENDS, BackendConfig, BackendError, make_backend
     from omniclone.collect.controllers import make_controller
     from omniclone.unitree.config import UnitreeBackendConfig
     from omniclone.vla.serve import ServeConfig, VLAServer
@@ -166,7 +165,7 @@ def _serve(args: argparse.Namespace) -> int:
         raise CommandError(str(exc)) from None
     log = None if args.no_log else Path(args.log or f"outputs/vla/serve-{time.strftime('%Y%m%d-%H%M%S')}.jsonl")
     config = ServeConfig(executor=executor, task=args.task, realtime_priority=0 if args.no_realtime else 10, log_path=log)
-    robot_config = OmniCloneG1Config(backend=args.robot, camera=args.camera if policy.needs_image else "none",
+    robot_config = BackendConfig(backend=args.robot, camera=args.camera if policy.needs_image else "none",
                                      unitree=UnitreeBackendConfig(interface=args.interface))
     from omniclone.embodiment.actuation import actuation_of
 

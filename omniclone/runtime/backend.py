@@ -35,6 +35,7 @@ config object with the fields it reads (`omniclone_g1`'s `OmniCloneG1Config`, or
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -43,6 +44,8 @@ from omniclone.runtime.camera import FrameTimeline
 from omniclone.runtime.safety import Targets
 from omniclone.embodiment.actuation import MJLAB_ACTUATION, ActuationModel
 from omniclone.embodiment.state import RobotState
+from omniclone.embodiment.timing import CAMERA_HZ
+from omniclone.unitree.config import UnitreeBackendConfig
 
 
 class BackendError(RuntimeError):
@@ -77,6 +80,20 @@ def _unitree(config: Any, actuation: ActuationModel) -> RobotBackend:
     from omniclone.runtime.unitree_backend import from_robot_config
 
     return from_robot_config(config, actuation)
+
+
+@dataclass
+class BackendConfig:
+    """Which back-end a command drives and its settings (`omniclone_g1` passes its own `OmniCloneG1Config` instead)."""
+
+    backend: str = "sim"
+    camera: str = "none"  # sim head camera: render | synthetic | none
+    camera_fps: float = CAMERA_HZ
+    camera_process: bool = True
+    hand_time_constant_s: float = 0.1
+    control_thread_priority: int = 10  # the sim camera thread runs one below it
+    sim_clock: str = "wall"
+    unitree: UnitreeBackendConfig = field(default_factory=UnitreeBackendConfig)
 
 
 BACKENDS: dict[str, Callable[[Any, ActuationModel], RobotBackend]] = {"sim": _sim, "unitree": _unitree}

@@ -11,10 +11,13 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import gc
 import logging
 import os
 import sys
 import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 from omniclone.runtime.clock import monotonic_ns
@@ -47,12 +50,16 @@ class FixedRateClock:
         self.spin_ns = int(spin_s * 1e9)
         self.start_ns = monotonic_ns() + self.period_ns if start_ns is None else start_ns
         self.index = 0
+        self.realtime = True
         self.overruns = 0  # ticks that woke a full period or more late
         self.missed = 0  # deadlines skipped in all
 
     def shift(self, ns: int) -> None:
         """Move every future deadline by `ns` (negative: earlier); a phase change, not a rate change."""
         self.start_ns += int(ns)
+
+    def tick_done(self, tick: Tick, done_ns: int) -> None:
+        """Deadlines are absolute: the work's end changes none of them."""
 
     def wait(self) -> Tick:
         """Block until the next deadline; returns it with the actual wake time."""
@@ -133,3 +140,76 @@ def raise_thread_priority(priority: int, name: str) -> bool:
         logger.info("omniclone: %s thread keeps normal priority (%s)", name, outcome)
         return False
     return True
+
+
+class SlewedClock:
+    """Ticks one period apart on the monotonic clock, each next period stretched by `slew()` (0: exactly one period).
+
+    `omniclone_g1`'s clock: LeRobot's caller runs slightly slower than 50 Hz, so while samples pile up
+    the robot's ticks are stretched (`control_loop`). A tick that ends more than a period behind
+    re-anchors the schedule at now (no burst of catch-up ticks). With `sleep=False` it never waits
+    (ticks run as fast as the work allows, their deadlines still one period apart).
+    """
+
+    def __init__(self, rate_hz: float, *, slew: Callable[[], float] = lambda: 0.0, sleep: bool = True) -> None:
+        if not rate_hz > 0:
+            raise ValueError(f"rate must be positive, got {rate_hz} Hz")
+        self.period_ns = int(round(1e9 / rate_hz))
+        self.slew = slew
+        self.sleep = sleep
+        self.realtime = sleep
+        self.start_ns: int | None = None
+        self._next_ns = 0
+        self.index = 0
+        self.slewed_ticks = 0
+
+    def wait(self) -> Tick:
+        now = monotonic_ns()
+        if self.start_ns is None:
+            self.start_ns = self._next_ns = now
+        if self.sleep and self._next_ns > now:
+            time.sleep((self._next_ns - now) * 1e-9)
+            now = monotonic_ns()
+        tick = Tick(self.index, self._next_ns, now, 0)
+        self.index += 1
+        return tick
+
+    def tick_done(self, tick: Tick, done_ns: int) -> None:
+        slew = self.slew()
+        self.slewed_ticks += slew > 0
+        self._next_ns += int(self.period_ns * (1.0 + slew))
+        now = monotonic_ns()
+        if self.sleep and now > self._next_ns + self.period_ns:
+            self._next_ns = now  # fell more than a period behind: re-anchor, never burst
+
+
+@contextmanager
+def loop_thread(priority: int, switch_interval_s: float | None, name: str) -> Iterator[str]:
+    """The calling thread set up for a control loop: SCHED_FIFO `priority` where permitted (0: normal), 1 ns timer
+    slack, CPython's GIL hand-over every `switch_interval_s`; all given back on exit. Yields what the priority became."""
+    saved = current_scheduling()
+    outcome = "normal priority"
+    if priority > 0:
+        outcome = set_realtime_priority(priority)
+        if not outcome.startswith("SCHED_FIFO"):
+            logger.info("omniclone: %s thread keeps normal priority (%s)", name, outcome)
+    set_timer_slack(1)
+    old_interval = sys.getswitchinterval()
+    if switch_interval_s:
+        sys.setswitchinterval(switch_interval_s)
+    try:
+        yield outcome
+    finally:
+        sys.setswitchinterval(old_interval)
+        restore_scheduling(saved)
+
+
+@contextmanager
+def frozen_heap() -> Iterator[None]:
+    """Everything built so far is permanent while the loop runs: the garbage collector's pauses stay short."""
+    gc.collect()
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()

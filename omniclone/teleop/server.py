@@ -1,17 +1,16 @@
 """The policy server: receive the reference stream, run a controller at a fixed rate, drive the robot.
 
-One loop thread at 50 Hz (absolute deadlines): release a frame from the FIFO (or hold the last),
-let the supervisor apply the stale timeout and ramps, run the controller, clamp to the joint
-limits and hand the PD targets to the robot. A receiver thread fills the FIFO. The loop logs
-every tick (JSONL) and prints a live summary once a second; nothing a packet does can stop it.
+The loop is the runtime's kernel (`runtime.loop`) at 50 Hz on absolute deadlines; this module is
+its reference provider (`TeleopReference`): release a frame from the FIFO (or hold the last) and
+let the supervisor apply the stale timeout and ramps. The kernel runs the controller, applies the
+target limits (joint range, torque, head, hands) and hands the PD targets to the robot back-end
+(`sim` or `unitree`). A receiver thread fills the FIFO. The loop logs every tick (JSONL) and prints
+a live summary once a second; nothing a packet does can stop it.
 """
 
 from __future__ import annotations
 
-import gc
-import json
 import sys
-import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import TextIO
@@ -19,21 +18,23 @@ from typing import TextIO
 import numpy as np
 
 from omniclone.controller.base import Controller
-from omniclone.embodiment import head as H
-from omniclone.embodiment.g1 import joint_limits
-from omniclone.embodiment.hands import HAND_DEFAULT
+from omniclone.embodiment.actuation import actuation_of
+from omniclone.embodiment.frame_kinematics import FrameKinematics
+from omniclone.embodiment.state import RobotState
 from omniclone.embodiment.timing import POLICY_HZ
+from omniclone.motion.frame import ReferenceFrame
+from omniclone.runtime.backend import RobotBackend
+from omniclone.runtime.clock import monotonic_ns
+from omniclone.runtime.loop import LoopKernel, TickRecord
+from omniclone.runtime.rate import DEFAULT_SPIN_S, FixedRateClock, Tick, frozen_heap, loop_thread
+from omniclone.runtime.report import StatusLog
+from omniclone.runtime.safety import TargetLimits
 from omniclone.teleop.address import format_endpoint
 from omniclone.teleop.buffer import DEFAULT_DEPTH, BufferTick, FrameBuffer
-from omniclone.runtime.clock import monotonic_ns
 from omniclone.teleop.latency import LatencyStats
-from omniclone.runtime.rate import DEFAULT_SPIN_S, FixedRateClock, current_scheduling, restore_scheduling, set_realtime_priority, set_timer_slack
-from omniclone.teleop.receiver import Receiver, ReceiverConfig
 from omniclone.teleop.phase import PhaseLock, PhaseLockConfig
-from omniclone.embodiment.frame_kinematics import FrameKinematics
-from omniclone.runtime.backend import RobotBackend
-from omniclone.runtime.safety import Targets
-from omniclone.teleop.supervisor import TRACKING, ReferenceSupervisor, SupervisorConfig
+from omniclone.teleop.receiver import Receiver, ReceiverConfig
+from omniclone.teleop.supervisor import TRACKING, WAITING, ReferenceSupervisor, SupervisorConfig
 
 
 @dataclass
@@ -48,12 +49,14 @@ class ServerConfig:
     switch_interval_s: float | None = 0.0005  # CPython GIL hand-over interval while serving (default 5 ms)
     log_path: Path | None = None  # JSONL: start, every tick, mode changes, summaries, end
     summary_every_s: float = 1.0
-    keep_history: bool = False  # keep a TickRecord per tick in memory (tests, analysis)
+    keep_history: bool = False  # keep a ServedTick per tick in memory (tests, analysis)
     phase_lock: PhaseLockConfig = field(default_factory=PhaseLockConfig)  # align ticks to the stream's due instants
 
 
 @dataclass
-class TickRecord:
+class ServedTick:
+    """One tick of `teleop serve` as the tests and analyses read it (`ServerConfig.keep_history`)."""
+
     index: int
     deadline_ns: int
     woke_ns: int
@@ -61,12 +64,83 @@ class TickRecord:
     sequence: int | None  # the frame tracked (fresh or held)
     fresh: bool
     ramping: bool
-    joint_targets: np.ndarray
+    joint_targets: np.ndarray  # written to the robot (after the target limits)
     depth: int
+    controller_targets: np.ndarray | None = None  # the controller's joint targets before the limits (None: it failed)
+
+
+class TeleopReference:
+    """The kernel's reference provider for `teleop serve`: the FIFO's frame of this tick through the supervisor.
+
+    It also keeps the loop in phase with the stream (`PhaseLock` shifts the clock) and stamps each
+    tracked frame's `policy` (the controller returned) and `pd_target` (the targets handed to the robot)."""
+
+    def __init__(self, server: TeleopServer) -> None:
+        self.server = server
+        self._btick: BufferTick | None = None
+        self._previous_woke: int | None = None
+        self._changes = 0
+
+    @property
+    def mode(self) -> str:
+        return self.server.supervisor.mode if self.server.supervisor is not None else WAITING
+
+    def begin(self, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
+        srv = self.server
+        srv.supervisor = ReferenceSupervisor(srv.config.supervisor, state, srv.kinematics)
+        return srv.supervisor.step(monotonic_ns(), BufferTick(None, False, 0, [], 0), None, state, horizon)
+
+    def reference(self, tick: Tick, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
+        srv = self.server
+        now = tick.woke_ns
+        btick = self._btick = srv.buffer.tick(now, horizon)
+        current = btick.current
+        if btick.fresh and not btick.skipped and current is not None and current.stamps.buffered <= current.due_ns:
+            srv.clock.shift(srv.phase.shift_for(now - current.due_ns, current.session))  # on-time frames only: late ones carry the link's jitter
+        return srv.supervisor.step(now, btick, srv.receiver.last_accepted_ns, state, horizon)
+
+    def restart_controller(self) -> bool:
+        return False
+
+    def finish(self, record: TickRecord) -> None:
+        srv, cfg, btick, tick = self.server, self.server.config, self._btick, record.tick
+        supervisor = srv.supervisor
+        tracked = btick.current if btick is not None else None
+        fresh = btick is not None and btick.fresh
+        stages = None
+        if fresh and supervisor.mode == TRACKING and tracked is not None:
+            tracked.stamps.policy = record.stamps_ns["policy"]
+            tracked.stamps.pd_target = record.stamps_ns["write"]
+            stages = srv.stats.add_frame(tracked.stamps)
+        now = tick.woke_ns
+        srv.stats.add_tick(tick.lateness_ns, None if self._previous_woke is None else now - self._previous_woke)
+        self._previous_woke = now
+        seqno = tracked.sequence if tracked is not None else None
+        depth = btick.depth if btick is not None else 0
+        if cfg.keep_history:
+            srv.history.append(ServedTick(tick.index, tick.deadline_ns, now, supervisor.mode, seqno, fresh, supervisor.ramping, record.targets.joints.copy(), depth,
+                                          None if record.action is None else np.array(record.action.joint_targets, float)))
+        out = srv.out
+        if out.logging:
+            rec = {"type": "tick", "k": tick.index, "late_us": round(tick.lateness_ns / 1e3, 1), "mode": supervisor.mode, "seq": seqno, "fresh": fresh, "depth": depth}
+            if tick.missed:
+                rec["missed"] = tick.missed
+            if stages is not None:
+                rec["us"] = {k: round(v / 1e3, 1) for k, v in stages.items()}
+            out.write(rec)
+        while self._changes < len(supervisor.changes):
+            ch = supervisor.changes[self._changes]
+            self._changes += 1
+            t_s = (ch.time_ns - srv._started_ns) / 1e9
+            out.write({"type": "mode", "t_s": t_s, "from": ch.old, "to": ch.new, "why": ch.why})
+            out.say(f"[{t_s:7.2f} s] {ch.old} -> {ch.new}: {ch.why}", newline=True)
+        if (tick.index + 1) % srv.summary_every == 0:
+            line = srv.summary_line(srv.summary_every)
+            out.status(line, {"t_s": (monotonic_ns() - srv._started_ns) / 1e9})
 
 
 class TeleopServer:
-    """Receiver + FIFO + supervisor + controller + robot, at a fixed rate."""
+    """Receiver + FIFO + supervisor (`TeleopReference`) on the loop kernel with a controller and a robot back-end."""
 
     def __init__(
         self,
@@ -86,20 +160,24 @@ class TeleopServer:
         if config.realtime and receiver_config.realtime_priority is None:
             receiver_config = replace(receiver_config, realtime_priority=config.realtime_priority - 1)
         self.receiver = Receiver(receiver_config, self.buffer)  # builds its own FrameKinematics for its thread
-        self.summary_stream = summary_stream
         self.stats = LatencyStats()
-        self.history: list[TickRecord] = []
+        self.history: list[ServedTick] = []
         self.supervisor: ReferenceSupervisor | None = None
         self.clock: FixedRateClock | None = None
         self.phase: PhaseLock | None = None
-        self.controller_errors = 0
-        self.last_controller_error = ""
         self.priority = "normal priority"
-        self._limits = joint_limits()
-        self._head = H.HEAD_DEFAULT.copy()
-        self._hands = HAND_DEFAULT.copy()
-        self._log: TextIO | None = None
+        self.kernel = LoopKernel(robot, controller, TeleopReference(self), TargetLimits(actuation=actuation_of(controller)))
+        self.out = StatusLog(config.log_path, summary_stream)
+        self.summary_every = max(1, int(round(config.summary_every_s * config.rate_hz)))
         self._started_ns = 0
+
+    @property
+    def controller_errors(self) -> int:
+        return self.kernel.errors.errors
+
+    @property
+    def last_controller_error(self) -> str:
+        return self.kernel.errors.last_error
 
     @property
     def address(self) -> tuple[str, int]:
@@ -109,100 +187,26 @@ class TeleopServer:
         """Bind the receiving socket (before `run`, so a sender can be pointed at the real port)."""
         return self.receiver.open()
 
-    # -- the loop --------------------------------------------------------------------------------------
-
     def run(self, duration_s: float | None = None, stop=None) -> dict:
         """Serve until `duration_s` has passed or `stop` (a threading.Event) is set; returns the final report."""
         cfg = self.config
         if self.receiver._sock is None:
             self.open()
         self.receiver.start()
-        saved_scheduling = current_scheduling()
-        if cfg.realtime:
-            self.priority = set_realtime_priority(cfg.realtime_priority)
-        set_timer_slack(1)
-        old_interval = sys.getswitchinterval()
-        if cfg.switch_interval_s:
-            sys.setswitchinterval(cfg.switch_interval_s)
-        self._open_log()
-        horizon = int(getattr(self.controller, "horizon", 0))
-        state = self.robot.read_state()
-        supervisor = self.supervisor = ReferenceSupervisor(cfg.supervisor, state, self.kinematics)
-        window = supervisor.step(monotonic_ns(), BufferTick(None, False, 0, [], 0), None, state, horizon)
-        self.controller.reset(state, window)
-        targets = self._limits.clamp(window[0].joint_pos)
-        gc.collect()
-        gc.freeze()  # everything built so far is permanent: keep the collector's pauses short
-        clock = self.clock = FixedRateClock(cfg.rate_hz, spin_s=cfg.spin_s)
-        phase = self.phase = PhaseLock(clock.period_ns, cfg.phase_lock)
-        self._started_ns = clock.start_ns
-        end_ns = clock.start_ns + int(duration_s * 1e9) if duration_s is not None else None
-        summary_every = max(1, int(round(cfg.summary_every_s * cfg.rate_hz)))
-        n_changes = 0
-        previous_woke: int | None = None
         try:
-            while not (stop is not None and stop.is_set()):
-                tick = clock.wait()
-                if end_ns is not None and tick.deadline_ns >= end_ns:
-                    break
-                now = tick.woke_ns
-                btick = self.buffer.tick(now, horizon)
-                current = btick.current
-                if btick.fresh and not btick.skipped and current is not None and current.stamps.buffered <= current.due_ns:
-                    clock.shift(phase.shift_for(now - current.due_ns, current.session))  # on-time frames only: late ones carry the link's jitter
-                head = None
-                try:
-                    window = supervisor.step(now, btick, self.receiver.last_accepted_ns, state, horizon)
-                    action = self.controller.act(state, window)
-                    targets = self._limits.clamp(action.joint_targets)
-                    head = action.head_targets
-                except Exception as exc:  # noqa: BLE001 - a controller failure holds the last targets, never stops the loop
-                    self.controller_errors += 1
-                    self.last_controller_error = repr(exc)
-                t_policy = monotonic_ns()
-                t_pd = monotonic_ns()
-                if head is not None:
-                    self._head = np.asarray(head, float)
-                self.robot.write_targets(Targets(targets, self._head, self._hands))
-                tracked = btick.current
-                stages = None
-                if btick.fresh and supervisor.mode == TRACKING and tracked is not None:
-                    tracked.stamps.policy = t_policy
-                    tracked.stamps.pd_target = t_pd
-                    stages = self.stats.add_frame(tracked.stamps)
-                state = self.robot.read_state()
-                self.stats.add_tick(tick.lateness_ns, None if previous_woke is None else now - previous_woke)
-                previous_woke = now
-                seqno = tracked.sequence if tracked is not None else None
-                if cfg.keep_history:
-                    self.history.append(TickRecord(tick.index, tick.deadline_ns, now, supervisor.mode, seqno, btick.fresh, supervisor.ramping, targets.copy(), btick.depth))
-                if self._log is not None:
-                    rec = {"type": "tick", "k": tick.index, "late_us": round(tick.lateness_ns / 1e3, 1), "mode": supervisor.mode, "seq": seqno, "fresh": btick.fresh, "depth": btick.depth}
-                    if tick.missed:
-                        rec["missed"] = tick.missed
-                    if stages is not None:
-                        rec["us"] = {k: round(v / 1e3, 1) for k, v in stages.items()}
-                    self._log.write(json.dumps(rec) + "\n")
-                while n_changes < len(supervisor.changes):
-                    ch = supervisor.changes[n_changes]
-                    n_changes += 1
-                    self._write({"type": "mode", "t_s": (ch.time_ns - self._started_ns) / 1e9, "from": ch.old, "to": ch.new, "why": ch.why})
-                    self._say(f"[{(ch.time_ns - self._started_ns) / 1e9:7.2f} s] {ch.old} -> {ch.new}: {ch.why}", newline=True)
-                if (tick.index + 1) % summary_every == 0:
-                    self._summary(summary_every)
+            with loop_thread(cfg.realtime_priority if cfg.realtime else 0, cfg.switch_interval_s, "teleop") as priority:
+                self.priority = priority
+                self.out.open(self._start_record())
+                self.kernel.prime()
+                with frozen_heap():
+                    clock = self.clock = self.kernel.pacer = FixedRateClock(cfg.rate_hz, spin_s=cfg.spin_s)
+                    self.phase = PhaseLock(clock.period_ns, cfg.phase_lock)
+                    self._started_ns = clock.start_ns
+                    self.kernel.run(duration_s, stop)
         finally:
-            sys.setswitchinterval(old_interval)
-            restore_scheduling(saved_scheduling)
-            gc.unfreeze()
             self.receiver.stop()
             report = self.report()
-            self._write({"type": "end", **report})
-            self._say(self.summary_line(None), newline=True)
-            if self._log is not None:
-                self._log.close()
-                self._log = None
-                if cfg.log_path is not None:
-                    Path(cfg.log_path).with_suffix(".summary.json").write_text(json.dumps(report, indent=2))
+            self.out.close(report, self.summary_line(None))
         return report
 
     # -- reporting ---------------------------------------------------------------------------------------
@@ -253,54 +257,15 @@ class TeleopServer:
             f"overruns {self.clock.overruns if self.clock else 0}"
         )
 
-    def _summary(self, last: int) -> None:
-        line = self.summary_line(last)
-        self._say(line)
-        self._write({"type": "summary", "t_s": (monotonic_ns() - self._started_ns) / 1e9, "line": line})
-        if self._log is not None:
-            self._log.flush()
-
-    def _say(self, line: str, newline: bool = False) -> None:
-        out = self.summary_stream
-        if out is None:
-            return
-        if getattr(out, "isatty", lambda: False)() and not newline:
-            out.write("\r" + line + "\033[K")
-        else:
-            out.write(("\r\033[K" if getattr(out, "isatty", lambda: False)() else "") + line + "\n")
-        out.flush()
-
-    def _open_log(self) -> None:
-        path = self.config.log_path
-        if path is None:
-            return
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self._log = path.open("w", buffering=1 << 16)
+    def _start_record(self) -> dict:
         cfg = self.config
-        self._write(
-            {
-                "type": "start",
-                "wall_time": time.time(),
-                "listen": format_endpoint(self.receiver.address),
-                "buffer_frames": cfg.buffer_frames,
-                "rate_hz": cfg.rate_hz,
-                "stale_timeout_s": cfg.supervisor.stale_timeout_s,
-                "safe_hold": cfg.supervisor.safe_hold,
-                "ramp_s": cfg.supervisor.ramp_s,
-                "controller": type(self.controller).__name__,
-                "authentication": "required" if self.receiver.require_auth else "off",
-            }
-        )
-
-    def _write(self, record: dict) -> None:
-        if self._log is not None:
-            self._log.write(json.dumps(record, default=_jsonable) + "\n")
-
-
-def _jsonable(x):
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    return str(x)
+        return {
+            "listen": format_endpoint(self.receiver.address),
+            "buffer_frames": cfg.buffer_frames,
+            "rate_hz": cfg.rate_hz,
+            "stale_timeout_s": cfg.supervisor.stale_timeout_s,
+            "safe_hold": cfg.supervisor.safe_hold,
+            "ramp_s": cfg.supervisor.ramp_s,
+            "controller": type(self.controller).__name__,
+            "authentication": "required" if self.receiver.require_auth else "off",
+        }

@@ -1,9 +1,10 @@
 """The closed loop of `omniclone vla-serve`: camera + state + task -> chunk -> FK -> tracker -> robot, at 50 Hz.
 
-One control thread with absolute deadlines (`teleop.rate.FixedRateClock`), under SCHED_FIFO where
-the system permits: read the robot, record the observation, hand the inference thread a snapshot
-when the executor asks for the next chunk, take in finished chunks, run the tracker on the
-executor's reference window, clamp the targets (`collect.safety.TargetLimits`) and write them.
+One control thread runs the runtime's loop kernel (`runtime.loop`) on absolute deadlines, under
+SCHED_FIFO where the system permits; this module is its reference provider (`VLAReference`):
+record the observation, hand the inference thread a snapshot when the executor asks for the next
+chunk, take in finished chunks, and give the tracker the executor's reference window. The kernel
+runs the tracker, applies the target limits (`runtime.safety.TargetLimits`) and writes them.
 Nothing in a tick waits for inference; a failing controller holds the last targets. The loop
 prints a status line once a second (chunk age, inference latency, executed steps) and writes a
 JSONL log: a start record, every tick, every chunk, the summaries and the final report.
@@ -11,8 +12,6 @@ JSONL log: a start record, every tick, every chunk, the summaries and the final 
 
 from __future__ import annotations
 
-import gc
-import json
 import logging
 import sys
 import threading
@@ -23,15 +22,18 @@ from typing import TextIO
 
 import numpy as np
 
-from omniclone.embodiment.actuation import actuation_of
-from omniclone.runtime.backend import RobotBackend
-from omniclone.runtime.rate import raise_thread_priority
 from omniclone.collect.layout import state_vector
-from omniclone.runtime.safety import TargetLimits, Targets
 from omniclone.controller.base import Controller
 from omniclone.embodiment import head as H
+from omniclone.embodiment.actuation import actuation_of
+from omniclone.embodiment.state import RobotState
 from omniclone.embodiment.timing import POLICY_HZ
-from omniclone.runtime.rate import DEFAULT_SPIN_S, FixedRateClock, set_timer_slack
+from omniclone.motion.frame import ReferenceFrame
+from omniclone.runtime.backend import RobotBackend
+from omniclone.runtime.loop import LoopKernel, TickRecord
+from omniclone.runtime.rate import DEFAULT_SPIN_S, FixedRateClock, Tick, frozen_heap, loop_thread
+from omniclone.runtime.report import LoopStats, StatusLog, percentiles
+from omniclone.runtime.safety import TargetLimits
 from omniclone.vla.action_space import ActionSpace
 from omniclone.vla.executor import ChunkExecutor, ChunkRecord, ExecutorConfig
 from omniclone.vla.fk_bridge import FKBridge
@@ -55,20 +57,52 @@ class ServeConfig:
     status_every_s: float = 1.0
 
 
-@dataclass
-class TickTiming:
-    work_ms: list[float] = field(default_factory=list)
-    late_ms: list[float] = field(default_factory=list)
-    deadline_misses: int = 0  # ticks whose work ended after the next tick was due
-    controller_errors: int = 0
-    last_controller_error: str = ""
+class VLAReference:
+    """The kernel's reference provider for `vla-serve`: observations to the inference thread, chunks through the executor."""
 
+    def __init__(self, server: VLAServer) -> None:
+        self.server = server
 
-def _percentiles(values: list[float], *qs: float) -> list[float | None]:
-    if not values:
-        return [None] * len(qs)
-    arr = np.asarray(values)
-    return [float(np.percentile(arr, q)) for q in qs]
+    @property
+    def mode(self) -> str:
+        return self.server.executor.mode
+
+    def begin(self, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
+        self.server.executor.start(0, state, hands)
+        return self.server.executor.step(0, state)
+
+    def reference(self, tick: Tick, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
+        srv = self.server
+        executor, k = srv.executor, tick.index
+        frame = srv.backend.camera.latest() if srv.backend.camera is not None else None
+        head = state.head_pos if state.head_pos is not None else H.HEAD_DEFAULT
+        srv.history.push(k, state.time, state_vector(state.joint_pos, hands, state.imu_quat, head), None if frame is None else frame.image)
+        for result in srv.worker.poll():
+            executor.receive(result, k)
+        window = executor.step(k, state)
+        for event, record in executor.drain_events():
+            srv._log_chunk(event, record, k)
+        if executor.wants_request(k) and srv.worker.submit(srv._seq, srv.history.snapshot(srv.policy.observation_offsets, srv.config.task)):
+            executor.requested()
+            srv._seq += 1
+        return window
+
+    def restart_controller(self) -> bool:
+        return False
+
+    def finish(self, record: TickRecord) -> None:
+        srv, tick = self.server, record.tick
+        k = tick.index
+        if srv.out.logging and srv.config.log_ticks:
+            active = srv.executor.active
+            rec = {"type": "tick", "k": k, "late_us": round(tick.lateness_ns / 1e3, 1), "work_us": round(record.work_ns / 1e3, 1),
+                   "mode": srv.executor.mode, "chunk": None if active is None else active.seq,
+                   "step": None if active is None else k - active.obs_tick}
+            if record.deadline_missed or tick.missed:
+                rec["missed"] = int(record.deadline_missed) + tick.missed
+            srv.out.write(rec)
+        if (k + 1) % srv.status_every == 0:
+            srv.out.status(srv.status_line(k), {"k": k})
 
 
 class VLAServer:
@@ -86,19 +120,18 @@ class VLAServer:
         self.backend = backend
         self.controller = controller
         self.controller_name = controller_name or type(controller).__name__
-        self.status_stream = status_stream
         self.dt = 1.0 / cfg.rate_hz
         self.space = ActionSpace(policy.action_names)
         self.executor = ChunkExecutor(cfg.executor, self.space, int(getattr(controller, "horizon", 0)), bridge=bridge, dt=self.dt)
         self.history = ObservationHistory(history_depth(policy.observation_offsets))
-        self.limits = TargetLimits(actuation=actuation_of(controller))
         self.worker = InferenceWorker(policy)
-        self.timing = TickTiming()
+        self.stats = LoopStats()
+        self.kernel = LoopKernel(backend, controller, VLAReference(self), TargetLimits(actuation=actuation_of(controller)), observers=[self.stats])
+        self.out = StatusLog(cfg.log_path, status_stream)
+        self.status_every = max(1, int(round(cfg.status_every_s * cfg.rate_hz)))
         self.clock: FixedRateClock | None = None
         self.priority_set = False
         self.fault: BaseException | None = None
-        self._log: TextIO | None = None
-        self._bar = None  # tqdm status line
         self._seq = 0
         self._report: dict | None = None
 
@@ -110,7 +143,6 @@ class VLAServer:
         self._wait_for_camera()
         # Threads started by the control thread would inherit its real-time priority: start the others here.
         self.worker.start()
-        self._open_status()
         thread = threading.Thread(target=self._loop_guarded, args=(duration_s, stop), name="omniclone-vla-control")
         thread.start()
         try:
@@ -144,98 +176,30 @@ class VLAServer:
 
     def _loop(self, duration_s: float | None, stop: threading.Event) -> None:
         cfg = self.config
-        backend, executor, controller = self.backend, self.executor, self.controller
-        self.priority_set = raise_thread_priority(cfg.realtime_priority, "vla control")
-        set_timer_slack(1)
-        old_interval = sys.getswitchinterval()
-        sys.setswitchinterval(cfg.switch_interval_s)
-        self._open_log()
-        state = backend.read_state()
-        hands = backend.read_hands()
-        executor.start(0, state, hands)
-        window = executor.step(0, state)
-        controller.reset(state, window)
-        head = state.head_pos if state.head_pos is not None else H.HEAD_DEFAULT
-        targets = Targets(np.asarray(state.joint_pos, float).copy(), np.asarray(head, float), np.asarray(hands, float))
-        gc.collect()
-        gc.freeze()  # what exists now is permanent: keep the collector's pauses short
-        clock = self.clock = FixedRateClock(cfg.rate_hz, spin_s=cfg.spin_s)
-        end_ns = clock.start_ns + int(duration_s * 1e9) if duration_s is not None else None
-        period_ns = clock.period_ns
-        status_every = max(1, int(round(cfg.status_every_s * cfg.rate_hz)))
-        timing = self.timing
         try:
-            while not stop.is_set():
-                tick = clock.wait()
-                if end_ns is not None and tick.deadline_ns >= end_ns:
-                    break
-                k = tick.index
-                state = backend.read_state()
-                hands = backend.read_hands()
-                frame = backend.camera.latest() if backend.camera is not None else None
-                head = state.head_pos if state.head_pos is not None else H.HEAD_DEFAULT
-                self.history.push(k, state.time, state_vector(state.joint_pos, hands, state.imu_quat, head), None if frame is None else frame.image)
-                for result in self.worker.poll():
-                    executor.receive(result, k)
-                window = executor.step(k, state)
-                for event, record in executor.drain_events():
-                    self._log_chunk(event, record, k)
-                if executor.wants_request(k):
-                    if self.worker.submit(self._seq, self.history.snapshot(self.policy.observation_offsets, cfg.task)):
-                        executor.requested()
-                        self._seq += 1
-                try:
-                    action = controller.act(state, window)
-                    ref = window[0]
-                    head_t = action.head_targets if action.head_targets is not None else ref.head_pos
-                    hand_t = action.hand_targets if action.hand_targets is not None else ref.hand_pos
-                    targets, _ = self.limits.apply(Targets(action.joint_targets, np.asarray(head_t, float), np.asarray(hand_t, float)), state.joint_pos)
-                except Exception as exc:  # noqa: BLE001 - a controller failure holds the last targets
-                    timing.controller_errors += 1
-                    timing.last_controller_error = repr(exc)
-                backend.write_targets(targets)
-                done_ns = time.monotonic_ns()
-                work_ms = (done_ns - tick.woke_ns) / 1e6
-                timing.work_ms.append(work_ms)
-                timing.late_ms.append(tick.lateness_ns / 1e6)
-                missed = done_ns > tick.deadline_ns + period_ns
-                timing.deadline_misses += missed
-                if self._log is not None and cfg.log_ticks:
-                    active = executor.active
-                    rec = {"type": "tick", "k": k, "late_us": round(tick.lateness_ns / 1e3, 1), "work_us": round(work_ms * 1e3, 1),
-                           "mode": executor.mode, "chunk": None if active is None else active.seq,
-                           "step": None if active is None else k - active.obs_tick}
-                    if missed or tick.missed:
-                        rec["missed"] = int(missed) + tick.missed
-                    self._log.write(json.dumps(rec) + "\n")
-                if (k + 1) % status_every == 0:
-                    self._status(k)
+            with loop_thread(cfg.realtime_priority, cfg.switch_interval_s, "vla control") as priority:
+                self.priority_set = priority.startswith("SCHED_FIFO")
+                self.out.open(self._start_record())
+                self.kernel.prime()
+                with frozen_heap():
+                    self.clock = self.kernel.pacer = FixedRateClock(cfg.rate_hz, spin_s=cfg.spin_s)
+                    self.kernel.run(duration_s, stop)
         finally:
-            sys.setswitchinterval(old_interval)
-            gc.unfreeze()
             self._report = self.report()
-            self._write({"type": "end", **self._report})
-            self._say(self.status_line(self.clock.index if self.clock else 0))
-            if self._bar is not None:
-                self._bar.close()
-            if self._log is not None:
-                self._log.close()
-                self._log = None
-                if cfg.log_path is not None:
-                    Path(cfg.log_path).with_suffix(".summary.json").write_text(json.dumps(self._report, indent=2, default=str))
+            self.out.close(self._report, self.status_line(self.clock.index if self.clock else 0))
 
     # -- reporting -------------------------------------------------------------------------------------
 
     def report(self) -> dict:
-        ex, st, timing, clock = self.executor, self.executor.stats, self.timing, self.clock
+        ex, st, timing, clock = self.executor, self.executor.stats, self.stats, self.clock
         executed = [r.executed for r in st.records if r.outcome == "executed"]
         ages = [r.first_step * self.dt * 1e3 for r in st.records if r.outcome == "executed"]
         lat = [1e3 * v for v in st.latency_s]
-        work = _percentiles(timing.work_ms, 50, 99)
-        late = _percentiles(timing.late_ms, 99)
-        lat_p = _percentiles(lat, 50, 95)
-        fk = _percentiles(st.fk_ms, 50, 99)
-        age = _percentiles(ages, 50)
+        work = percentiles(timing.work_ms, 50, 99)
+        late = percentiles(timing.late_ms, 99)
+        lat_p = percentiles(lat, 50, 95)
+        fk = percentiles(st.fk_ms, 50, 99)
+        age = percentiles(ages, 50)
         return {
             "policy": self.policy.description,
             "action_columns": self.space.dim,
@@ -245,7 +209,7 @@ class VLAServer:
             "controller": self.controller_name,
             "rate_hz": self.config.rate_hz,
             "realtime_priority": self.priority_set,
-            "ticks": len(timing.work_ms),
+            "ticks": timing.ticks,
             "deadline_misses": timing.deadline_misses,
             "skipped_deadlines": clock.missed if clock else 0,
             "tick_work_ms_p50": work[0],
@@ -269,8 +233,8 @@ class VLAServer:
             "chunk_age_at_switch_ms_p50": age[0],
             "fk_ms_p50": fk[0],
             "fk_ms_p99": fk[1],
-            "controller_errors": timing.controller_errors,
-            "last_controller_error": timing.last_controller_error,
+            "controller_errors": self.kernel.errors.errors,
+            "last_controller_error": self.kernel.errors.last_error,
             "last_chunk_problem": st.last_reason,
             "mode": ex.mode,
         }
@@ -286,50 +250,16 @@ class VLAServer:
         return (
             f"vla {t:6.1f}s {ex.mode:9s} | chunk #{active.seq if active else '-'} age {age_txt} | infer {last_lat} | "
             f"exec {exec_txt} steps {st.executed_steps} held {st.held_ticks} | stale {st.stale} bad {st.invalid} err {st.errors} | "
-            f"miss {self.timing.deadline_misses + (self.clock.missed if self.clock else 0)}"
+            f"miss {self.stats.deadline_misses + (self.clock.missed if self.clock else 0)}"
         )
 
-    def _status(self, k: int) -> None:
-        line = self.status_line(k)
-        self._say(line)
-        if self._log is not None:  # once a second: the summary, and everything logged so far onto the disk
-            self._write({"type": "summary", "k": k, "line": line})
-            self._log.flush()
-
     def _log_chunk(self, event: str, record: ChunkRecord, k: int) -> None:
-        self._write({"type": f"chunk_{event}", "k": k, **asdict(record)})
+        self.out.write({"type": f"chunk_{event}", "k": k, **asdict(record)})
         if record.outcome in ("invalid", "error"):
-            self._say(f"[tick {k}] chunk {record.seq} {record.outcome}: {record.reason}", newline=True)
+            self.out.say(f"[tick {k}] chunk {record.seq} {record.outcome}: {record.reason}", newline=True)
 
-    def _say(self, line: str, newline: bool = False) -> None:
-        """The live status line (tqdm redraws it in place on a terminal); `newline` prints a message above it."""
-        if self.status_stream is None:
-            return
-        if self._bar is None:
-            self._open_status()
-        if newline:
-            self._bar.write(line, file=self.status_stream)
-        else:
-            self._bar.set_description_str(line, refresh=True)
-
-    def _open_status(self) -> None:
-        if self.status_stream is not None and self._bar is None:
-            from tqdm import tqdm
-
-            self._bar = tqdm(total=None, bar_format="{desc}", file=self.status_stream, dynamic_ncols=True, leave=True)
-
-    def _open_log(self) -> None:
-        path = self.config.log_path
-        if path is None:
-            return
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self._log = path.open("w", buffering=1 << 16)
+    def _start_record(self) -> dict:
         ex = self.executor.config
-        self._write({"type": "start", "wall_time": time.time(), "policy": self.policy.description, "task": self.config.task,
-                     "chunk": ex.chunk, "exec": ex.exec_steps, "blend": ex.blend, "engage_steps": ex.engage_steps,
-                     "action_names": list(self.space.names), "controller": self.controller_name, "rate_hz": self.config.rate_hz})
-
-    def _write(self, record: dict) -> None:
-        if self._log is not None:
-            self._log.write(json.dumps(record, default=str) + "\n")
+        return {"policy": self.policy.description, "task": self.config.task, "chunk": ex.chunk, "exec": ex.exec_steps, "blend": ex.blend,
+                "engage_steps": ex.engage_steps, "action_names": list(self.space.names), "controller": self.controller_name,
+                "rate_hz": self.config.rate_hz}

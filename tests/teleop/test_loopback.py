@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from omniclone.embodiment import DEFAULT_JOINT_POS
+from omniclone.runtime.safety import TargetLimits
 from omniclone.teleop.faults import FaultConfig
 from omniclone.teleop.supervisor import SAFE_HOLD, TRACKING, SupervisorConfig
 from tests.teleop.pipeline import PERIOD_NS, run_pipeline
@@ -13,17 +14,21 @@ pytestmark = pytest.mark.realtime  # wall-clock timing of a loop: runs alone, af
 
 
 def _check_targets_follow_frames_or_hold(p):
-    """Every tick's PD targets are either the joints of the frame released at it, or exactly the previous tick's."""
+    """Every tick's controller targets (joint replay: the reference joints) are either the joints of the frame released
+    at it, or exactly the previous tick's; what reached the robot is those within the target limits."""
     tracked = [r for r in p.server.history if r.mode == TRACKING]
     assert tracked, "never tracked"
+    limits = TargetLimits()
+    for r in tracked:
+        assert np.all((r.joint_targets >= limits.lower) & (r.joint_targets <= limits.upper))
     prev = None
     sequences = []
     for r in tracked:
         if r.fresh:
-            np.testing.assert_array_equal(r.joint_targets, p.sender.joints[r.sequence])
+            np.testing.assert_array_equal(r.controller_targets, p.sender.joints[r.sequence])
             sequences.append(r.sequence)
         elif prev is not None and prev.mode == TRACKING:
-            np.testing.assert_array_equal(r.joint_targets, prev.joint_targets)  # zero-order hold
+            np.testing.assert_array_equal(r.controller_targets, prev.controller_targets)  # zero-order hold
             assert r.sequence == prev.sequence
         prev = r
     assert all(b > a for a, b in zip(sequences, sequences[1:])), "frames went backwards"
@@ -121,6 +126,6 @@ def test_blackout_goes_to_safe_hold_and_resumes():
     assert 0.8 + 0.3 - 0.1 < went_stale < 0.8 + 0.3 + 0.2  # the stale timeout after the last packet
     hold = [h for h in p.server.history if h.mode == SAFE_HOLD and h.woke_ns > changes[1]["time_ns"] + 0.3e9 and h.woke_ns < changes[2]["time_ns"]]
     assert len(hold) > 10
-    for h in hold:  # ramp finished: PD to the default standing pose
-        np.testing.assert_allclose(h.joint_targets, DEFAULT_JOINT_POS, atol=1e-12)
+    for h in hold:  # ramp finished: PD to the default standing pose (the torque limit takes a fallen robot there gradually)
+        np.testing.assert_allclose(h.controller_targets, DEFAULT_JOINT_POS, atol=1e-12)
     assert p.report["mode"] == TRACKING
