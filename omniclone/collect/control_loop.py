@@ -1,15 +1,16 @@
 """The 50 Hz control thread of `omniclone_g1`, and the queue of per-tick samples it produces.
 
-Every tick (20 ms of robot clock): read the state, take the command in force (`CommandBuffer`),
-run the `Controller`, clamp the PD targets (`TargetLimits`), write them, and queue a `TickSample`
-(state, hands and command of that instant). The caller (LeRobot's record/replay/teleoperate loop)
+Every tick (20 ms of robot clock) is one tick of the runtime's loop kernel (`runtime.loop`): read
+the state, take the command in force (`CommandBuffer`, through `CommandReference`), run the
+`Controller`, clamp the PD targets (`TargetLimits`), write them; then queue a `TickSample`
+(state, hands and command of that instant). Five failing ticks in a row stop the loop (`fault`). The caller (LeRobot's record/replay/teleoperate loop)
 takes samples in tick order with `SampleQueue.next`, so consecutive observations are exactly one
 tick apart, whatever rate the caller runs at:
 
 - a caller slightly slower than 50 Hz (LeRobot's loops overshoot each 20 ms sleep by ~0.1 ms,
   and wait whenever the camera is late) would build an ever-growing backlog; while a caller is
   active and complete samples pile up, the tick period is stretched in proportion to the backlog,
-  up to the back-end's `max_clock_slew` (hardware 1 %; the simulator, whose clock is simulation
+  up to the back-end's `max_clock_slew` (`runtime.rate.SlewedClock`; hardware 1 %; the simulator, whose clock is simulation
   time, up to 4x slower: on a starved CPU it slows down rather than skip ticks) — every tick stays
   exactly 20 ms of robot time;
 - a caller that pauses for more than `restart_gap_s` (saving an episode) restarts at the newest
@@ -36,19 +37,21 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from omniclone.runtime.backend import RobotBackend
 from omniclone.collect.commands import CommandBuffer
 from omniclone.collect.layout import Command
-from omniclone.runtime.safety import TargetLimits, Targets
 from omniclone.controller.base import Controller
 from omniclone.embodiment.state import RobotState
 from omniclone.embodiment.timing import POLICY_DT
 from omniclone.motion.frame import ReferenceFrame
-from omniclone.runtime.rate import raise_thread_priority
+from omniclone.runtime.backend import RobotBackend
+from omniclone.runtime.loop import ControllerErrorPolicy, ControllerFault, LoopKernel, TickRecord
+from omniclone.runtime.rate import CallerPaced, SlewedClock, Tick, raise_thread_priority
+from omniclone.runtime.report import LoopStats
+from omniclone.runtime.safety import TargetLimits
 
 logger = logging.getLogger(__name__)
 
@@ -149,35 +152,49 @@ class SampleQueue:
         return sample
 
 
-@dataclass
-class LoopStats:
-    ticks: int = 0
-    deadline_misses: int = 0
-    errors: int = 0
-    limited_ticks: int = 0  # ticks where a limit changed a target
-    max_tick_ms: float = 0.0
-    tick_ms: list[float] = field(default_factory=list)
-    wake_late_ms: list[float] = field(default_factory=list)
-    last_error: str | None = None
+class CommandReference:
+    """The kernel's reference provider for `omniclone_g1`: the command buffer's command at each tick's robot time."""
 
-    def summary(self) -> dict:
-        t = np.asarray(self.tick_ms) if self.tick_ms else np.zeros(1)
-        w = np.asarray(self.wake_late_ms) if self.wake_late_ms else np.zeros(1)
-        return {
-            "ticks": self.ticks,
-            "deadline_misses": self.deadline_misses,
-            "errors": self.errors,
-            "limited_ticks": self.limited_ticks,
-            "tick_ms_p50": float(np.percentile(t, 50)),
-            "tick_ms_p99": float(np.percentile(t, 99)),
-            "tick_ms_max": float(t.max()),
-            "wake_late_ms_p99": float(np.percentile(w, 99)),
-            "last_error": self.last_error,
-        }
+    def __init__(self, loop: ControlLoop) -> None:
+        self.loop = loop
+        self._command: Command | None = None
+        self._restart = True  # the first tick resets the controller on its own window
+
+    @property
+    def mode(self) -> str:
+        return self.loop.commands.mode
+
+    def begin(self, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
+        """The warm-up window: the robot's own pose, at rest."""
+        z3, z29 = np.zeros(3), np.zeros_like(state.joint_pos)
+        pose = ReferenceFrame(state.time, np.asarray(state.root_pos, float), np.asarray(state.root_quat, float),
+                              np.asarray(state.joint_pos, float), z29, z3, z3)
+        return [pose] * (horizon + 1)
+
+    def reference(self, tick: Tick, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
+        self.loop.last_tick_time = state.time
+        self._command, reference = self.loop.commands.reference_at(state.time, self.loop.period, state)
+        return [reference] * (horizon + 1)
+
+    def restart_controller(self) -> bool:
+        restart, self._restart = self._restart, False
+        return restart
+
+    def request_restart(self) -> None:
+        self._restart = True
+
+    def finish(self, record: TickRecord) -> None:
+        loop = self.loop
+        if record.error is not None:
+            if loop.kernel.errors.consecutive == 1:
+                logger.error("omniclone_g1: control tick %d failed: %s", record.tick.index, record.error)
+            return
+        loop.last_command = self._command
+        loop.samples.push(TickSample(record.tick.index, record.state.time, record.state, record.hands, self._command, loop.commands.mode))
 
 
 class ControlLoop:
-    """Runs `controller` on `backend` at 50 Hz in a background thread (see the module docstring)."""
+    """Runs `controller` on `backend` at 50 Hz in a background thread (see the module docstring), on the runtime's loop kernel."""
 
     def __init__(
         self,
@@ -201,14 +218,15 @@ class ControlLoop:
         self.period = period
         self.lockstep = lockstep
         self.realtime = realtime and not lockstep  # lock-step runs on the caller's pace, never the wall clock
-        self.stats = LoopStats()
-        self._history = history
+        self.stats = LoopStats(history=history)
+        self.reference = CommandReference(self)
+        self.kernel = LoopKernel(backend, controller, self.reference, limits, errors=ControllerErrorPolicy(fault_after=MAX_CONSECUTIVE_ERRORS),
+                                 observers=[self.stats])
         self._stop = threading.Event()
         self._ticking = threading.Event()  # set once the warm-up is done and the timed ticks begin
         self._thread: threading.Thread | None = None
         self.fault: BaseException | None = None
-        self.started_wall: float | None = None
-        self.slewed_ticks = 0
+        self.clock: SlewedClock | CallerPaced | None = None
         self.max_slew = float(getattr(backend, "max_clock_slew", DEFAULT_MAX_SLEW))
         self.priority = priority
         self.priority_set = False
@@ -216,8 +234,11 @@ class ControlLoop:
         self.last_command: Command | None = None  # the command the latest tick tracked
         self._reset_request: Callable[[RobotState, Command | None], ReferenceFrame | None] | None = None
         self._reset_done = threading.Event()
-        self._restart_controller = False
         self.resets = 0
+
+    @property
+    def slewed_ticks(self) -> int:
+        return getattr(self.clock, "slewed_ticks", 0)
 
     def request_reset(self, make_frame: Callable[[RobotState, Command | None], ReferenceFrame | None], timeout: float = 10.0) -> bool:
         """Between two ticks, reset the back-end to `make_frame(state, latest command)` (see the module docstring).
@@ -230,13 +251,15 @@ class ControlLoop:
         self.samples.wake()
         return self._reset_done.wait(timeout)
 
-    def _reset(self) -> None:
+    def _between_ticks(self) -> None:
+        if self._reset_request is None:
+            return
         make_frame, self._reset_request = self._reset_request, None
         try:
             latest, _ = self.commands.latest()
             self.backend.reset_pose(make_frame(self.backend.read_state(), latest))
             self.samples.clear()
-            self._restart_controller = True
+            self.reference.request_restart()
             self.resets += 1
         finally:
             self._reset_done.set()
@@ -248,17 +271,6 @@ class ControlLoop:
         self._thread = threading.Thread(target=self._run, name="omniclone-control", daemon=True)
         self._thread.start()
         self._ticking.wait(warm_up_timeout_s)
-
-    def _warm_up(self) -> None:
-        """One untimed controller call on the current pose: a policy's first run (ONNX session, per-thread FK model)
-        takes ~100 ms, which as the first tick would be a deadline miss and cost the robot clock that much."""
-        state = self.backend.read_state()
-        z3, z29 = np.zeros(3), np.zeros_like(state.joint_pos)
-        pose = ReferenceFrame(state.time, np.asarray(state.root_pos, float), np.asarray(state.root_quat, float),
-                              np.asarray(state.joint_pos, float), z29, z3, z3)
-        window = [pose] * (self.controller.horizon + 1)
-        self.controller.reset(state, window)
-        self.controller.act(state, window)
 
     def stop(self) -> None:
         self._stop.set()
@@ -275,78 +287,31 @@ class ControlLoop:
         cam = self.backend.camera
         return None if cam is None else (cam.latest_time if cam.latest_time is not None else -np.inf)
 
+    def _slew(self) -> float:
+        """How much longer the next tick is: in proportion to the complete samples a catching-up caller has not taken."""
+        if not self.samples.consumer_active():
+            return 0.0
+        extra = self.samples.complete_backlog(self._camera_time()) - 2  # one camera frame completes up to 2 ticks at once
+        return self.max_slew * min(1.0, max(0, extra) / 8)
+
+    def _room(self) -> bool:
+        return self.samples.wait_for_room(LOCKSTEP_AHEAD, lambda: self._stop.is_set() or self._reset_request is not None)
+
     def _run(self) -> None:
         self.priority_set = raise_thread_priority(self.priority, "control")
         try:
-            self._warm_up()  # in this thread: what the controller builds per thread (its FK's MjData) is built here
+            # in this thread: what the controller builds per thread (its FK's MjData) is built here; an untimed first
+            # act, since a policy's first run (~100 ms) as the first tick would be a deadline miss
+            self.kernel.prime(warm_up=True)
         except Exception as exc:  # noqa: BLE001 - the first real tick reports the same failure
             logger.warning("omniclone_g1: controller warm-up failed: %r", exc)
+        rate_hz = 1.0 / self.period
+        self.clock = self.kernel.pacer = (CallerPaced(rate_hz, self._room) if self.lockstep
+                                          else SlewedClock(rate_hz, slew=self._slew, sleep=self.realtime))
         self._ticking.set()
-        period = self.period
-        due = time.perf_counter()
-        self.started_wall = due
-        consecutive_errors = 0
-        k = 0
-        while not self._stop.is_set():
-            if self._reset_request is not None:
-                self._reset()
-            if self.lockstep:
-                if not self.samples.wait_for_room(LOCKSTEP_AHEAD, lambda: self._stop.is_set() or self._reset_request is not None):
-                    continue
-            elif self.realtime:
-                delay = due - time.perf_counter()
-                if delay > 0:
-                    time.sleep(delay)
-            start = time.perf_counter()
-            try:
-                self._tick(k)
-                consecutive_errors = 0
-            except Exception as exc:  # a control loop never dies on one bad tick
-                self.stats.errors += 1
-                self.stats.last_error = repr(exc)
-                consecutive_errors += 1
-                if consecutive_errors == 1:
-                    logger.exception("omniclone_g1: control tick %d failed", k)
-                if consecutive_errors >= MAX_CONSECUTIVE_ERRORS:
-                    self.fault = exc
-                    self.samples.close()
-                    return
-            end = time.perf_counter()
-            st = self.stats
-            st.ticks += 1
-            tick_ms = 1e3 * (end - start)
-            st.max_tick_ms = max(st.max_tick_ms, tick_ms)
-            if len(st.tick_ms) < self._history:
-                st.tick_ms.append(tick_ms)
-                st.wake_late_ms.append(1e3 * max(0.0, start - due))
-            if self.realtime and end > due + period:
-                st.deadline_misses += 1
-            slew = 0.0
-            if self.samples.consumer_active() and not self.lockstep:
-                extra = self.samples.complete_backlog(self._camera_time()) - 2  # one camera frame completes up to 2 ticks at once
-                slew = self.max_slew * min(1.0, max(0, extra) / 8)
-                self.slewed_ticks += slew > 0
-            due += period * (1.0 + slew)
-            if self.realtime and time.perf_counter() > due + period:
-                due = time.perf_counter()  # fell more than a period behind: re-anchor, never burst
-            k += 1
-
-    def _tick(self, k: int) -> None:
-        backend = self.backend
-        state = backend.read_state()
-        self.last_tick_time = state.time
-        hands = backend.read_hands()
-        command, reference = self.commands.reference_at(state.time, self.period, state)
-        window = [reference] * (self.controller.horizon + 1)
-        if k == 0 or self._restart_controller:
-            self.controller.reset(state, window)
-            self._restart_controller = False
-        action = self.controller.act(state, window)
-        head = action.head_targets if action.head_targets is not None else command.head_pos
-        hand = action.hand_targets if action.hand_targets is not None else command.hand_pos
-        targets, report = self.limits.apply(Targets(action.joint_targets, np.asarray(head, float), np.asarray(hand, float)), state.joint_pos)
-        backend.write_targets(targets)
-        if report.any:
-            self.stats.limited_ticks += 1
-        self.last_command = command
-        self.samples.push(TickSample(k, state.time, state, hands, command, self.commands.mode))
+        try:
+            self.kernel.run(stop=self._stop, between=self._between_ticks)
+        except Exception as exc:  # repeated controller errors (ControllerFault) or a back-end that failed
+            self.fault = exc.__cause__ if isinstance(exc, ControllerFault) and exc.__cause__ is not None else exc
+            logger.error("omniclone_g1: the control loop stopped: %r", exc)
+            self.samples.close()

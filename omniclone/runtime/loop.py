@@ -150,19 +150,24 @@ class LoopKernel:
         `warm_up` runs one untimed `act` too: a policy's first call (ONNX session, FK model) can take ~100 ms."""
         state = self.backend.read_state()
         hands = np.asarray(self.backend.read_hands(), float)
+        head = state.head_pos if state.head_pos is not None else H.HEAD_DEFAULT
+        self.targets = Targets(np.asarray(state.joint_pos, float).copy(), np.asarray(head, float).copy(), hands.copy())
         window = self.provider.begin(state, hands, self.horizon)
         self.controller.reset(state, window)
         if warm_up:
             self.controller.act(state, window)
-        head = state.head_pos if state.head_pos is not None else H.HEAD_DEFAULT
-        self.targets = Targets(np.asarray(state.joint_pos, float).copy(), np.asarray(head, float).copy(), hands.copy())
         return state
 
-    def run(self, duration_s: float | None = None, stop: threading.Event | None = None) -> None:
-        """Tick until `duration_s` of deadlines have passed or `stop` is set (raises `ControllerFault`)."""
+    def run(self, duration_s: float | None = None, stop: threading.Event | None = None, *,
+            between: Callable[[], None] | None = None) -> None:
+        """Tick until `duration_s` of deadlines have passed or `stop` is set (raises `ControllerFault`).
+
+        `between` runs before every wait for a tick: work that must fall between two ticks (an episode reset)."""
         pacer = self.pacer
         end_ns: int | None = None
         while not (stop is not None and stop.is_set()):
+            if between is not None:
+                between()
             tick = pacer.wait()
             if tick is None:
                 continue

@@ -183,6 +183,34 @@ class SlewedClock:
             self._next_ns = now  # fell more than a period behind: re-anchor, never burst
 
 
+class CallerPaced:
+    """A loop paced by its caller, not a clock: a tick whenever `ready()` says so (it may block a while), else none.
+
+    `omniclone_g1`'s lock-step: a tick runs only while few samples wait for the caller, so simulated time
+    advances exactly one tick per sample taken. Its ticks have no deadlines (`realtime` False)."""
+
+    realtime = False
+
+    def __init__(self, rate_hz: float, ready: Callable[[], bool]) -> None:
+        self.period_ns = int(round(1e9 / rate_hz))
+        self.ready = ready
+        self.start_ns: int | None = None
+        self.index = 0
+
+    def wait(self) -> Tick | None:
+        if not self.ready():
+            return None
+        now = monotonic_ns()
+        if self.start_ns is None:
+            self.start_ns = now
+        tick = Tick(self.index, now, now, 0)
+        self.index += 1
+        return tick
+
+    def tick_done(self, tick: Tick, done_ns: int) -> None:
+        pass
+
+
 @contextmanager
 def loop_thread(priority: int, switch_interval_s: float | None, name: str) -> Iterator[str]:
     """The calling thread set up for a control loop: SCHED_FIFO `priority` where permitted (0: normal), 1 ns timer

@@ -35,7 +35,8 @@ class LoopStats:
     ticks: int = 0
     deadline_misses: int = 0  # ticks whose work ended after the next tick was due
     limited_ticks: int = 0  # ticks where a limit changed a target
-    failed_ticks: int = 0
+    errors: int = 0  # ticks whose reference, controller or limits failed (the last targets held)
+    last_error: str | None = None
     max_work_ms: float = 0.0
     work_ms: list[float] = field(default_factory=list)
     late_ms: list[float] = field(default_factory=list)
@@ -47,12 +48,30 @@ class LoopStats:
         self.max_work_ms = max(self.max_work_ms, work)
         self.deadline_misses += record.deadline_missed
         self.limited_ticks += bool(record.limited is not None and record.limited.any)
-        self.failed_ticks += record.error is not None
+        if record.error is not None:
+            self.errors += 1
+            self.last_error = record.error
         if len(self.work_ms) < self.history:
             self.work_ms.append(work)
             self.late_ms.append(max(0, record.tick.lateness_ns) / 1e6)
             for k, v in record.stages_ns.items():
                 self.stage_ms[k].append(v / 1e6)
+
+    def summary(self) -> dict[str, Any]:
+        """Counters, work time (p50/p99/max) and wake lateness (p99) in ms."""
+        work = percentiles(self.work_ms, 50, 99) if self.work_ms else [0.0, 0.0]
+        late = percentiles(self.late_ms, 99) if self.late_ms else [0.0]
+        return {
+            "ticks": self.ticks,
+            "deadline_misses": self.deadline_misses,
+            "errors": self.errors,
+            "limited_ticks": self.limited_ticks,
+            "tick_ms_p50": work[0],
+            "tick_ms_p99": work[1],
+            "tick_ms_max": self.max_work_ms,
+            "wake_late_ms_p99": late[0],
+            "last_error": self.last_error,
+        }
 
     def stage_summary(self) -> dict[str, dict[str, float | None]]:
         """p50 / p99 / max (ms) of every kernel stage."""
