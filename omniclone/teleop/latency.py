@@ -6,8 +6,8 @@ Stages of one frame (each the time between two stamps of `FrameStamps`):
   network   sent -> arrival              (encode, sign, the socket and wire, up to the kernel's receive stamp)
   receive   arrival -> buffered          (socket queue, decode, validate, authenticate, fill, queue)
   buffer    buffered -> released         (the FIFO's deliberate delay plus the wait for the next tick)
-  policy    released -> policy           (reference window, controller.act)
-  pd_target policy -> pd_target          (safety clamp, handing the targets to the robot)
+  policy    released -> policy           (supervisor's reference window, controller.act returned)
+  pd_target policy -> pd_target          (target limits, the back-end's write returned: a DDS send, or the sim's physics step)
 Derived: overhead = receive + policy + pd_target (a frame's arrival to its PD target, FIFO excluded);
 end_to_end = capture -> pd_target. Sender stamps are exact when sender and receiver share a machine.
 """

@@ -149,8 +149,10 @@ class TeleopServer:
         robot: RobotBackend,
         *,
         kinematics: FrameKinematics | None = None,
+        limits: TargetLimits | None = None,
         summary_stream: TextIO | None = sys.stderr,
     ) -> None:
+        """`limits`: the target limits (default: those of the controller's actuation model)."""
         self.config = config
         self.controller = controller
         self.robot = robot
@@ -166,7 +168,8 @@ class TeleopServer:
         self.clock: FixedRateClock | None = None
         self.phase: PhaseLock | None = None
         self.priority = "normal priority"
-        self.kernel = LoopKernel(robot, controller, TeleopReference(self), TargetLimits(actuation=actuation_of(controller)))
+        limits = limits if limits is not None else TargetLimits(actuation=actuation_of(controller))
+        self.kernel = LoopKernel(robot, controller, TeleopReference(self), limits)
         self.out = StatusLog(config.log_path, summary_stream)
         self.summary_every = max(1, int(round(config.summary_every_s * config.rate_hz)))
         self._started_ns = 0

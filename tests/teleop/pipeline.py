@@ -67,13 +67,16 @@ def run_pipeline(
     phase_ms: float | None = None,
     tail_s: float = 0.4,
     phase_lock: bool = True,
+    controller=None,
+    limits=None,
 ) -> Pipeline:
     """Serve for the whole run, stream a looping clip for `send_s`; with `phase_ms`, the sender ticks that long after the server."""
     server = TeleopServer(
         ServerConfig(receiver=ReceiverConfig(listen=("127.0.0.1", 0)), supervisor=supervisor, buffer_frames=buffer_frames, keep_history=True, realtime=REALTIME,
                      phase_lock=PhaseLockConfig(enabled=phase_lock)),
-        JointReplayController(),
+        controller if controller is not None else JointReplayController(),
         _connected(SimBackend(camera="none")),
+        limits=limits,
         summary_stream=None,
     )
     source = MotionSource(swaying_clip(seconds=3.0), 50.0, loop=True)  # before the loop starts: it is compute under the GIL
