@@ -20,13 +20,11 @@ import numpy as np
 from omniclone.controller.base import Controller
 from omniclone.embodiment.actuation import actuation_of
 from omniclone.embodiment.frame_kinematics import FrameKinematics
-from omniclone.embodiment.state import RobotState
 from omniclone.embodiment.timing import POLICY_HZ
-from omniclone.motion.frame import ReferenceFrame
 from omniclone.runtime.backend import RobotBackend
 from omniclone.runtime.clock import monotonic_ns
 from omniclone.runtime.loop import LoopKernel, TickRecord
-from omniclone.runtime.rate import DEFAULT_SPIN_S, FixedRateClock, Tick, frozen_heap, loop_thread
+from omniclone.runtime.rate import DEFAULT_SPIN_S, FixedRateClock, frozen_heap, loop_thread
 from omniclone.runtime.report import StatusLog
 from omniclone.runtime.safety import TargetLimits
 from omniclone.teleop.address import format_endpoint
@@ -34,7 +32,8 @@ from omniclone.teleop.buffer import DEFAULT_DEPTH, BufferTick, FrameBuffer
 from omniclone.teleop.latency import LatencyStats
 from omniclone.teleop.phase import PhaseLock, PhaseLockConfig
 from omniclone.teleop.receiver import Receiver, ReceiverConfig
-from omniclone.teleop.supervisor import TRACKING, WAITING, ReferenceSupervisor, SupervisorConfig
+from omniclone.teleop.stream_reference import StreamReference
+from omniclone.teleop.supervisor import ReferenceSupervisor, SupervisorConfig
 
 
 @dataclass
@@ -69,49 +68,29 @@ class ServedTick:
     controller_targets: np.ndarray | None = None  # the controller's joint targets before the limits (None: it failed)
 
 
-class TeleopReference:
-    """The kernel's reference provider for `teleop serve`: the FIFO's frame of this tick through the supervisor.
-
-    It also keeps the loop in phase with the stream (`PhaseLock` shifts the clock) and stamps each
-    tracked frame's `policy` (the controller returned) and `pd_target` (the targets handed to the robot)."""
+class TeleopReference(StreamReference):
+    """`StreamReference` with the phase lock and the server's latency statistics, history, log and status line."""
 
     def __init__(self, server: TeleopServer) -> None:
+        super().__init__(server.buffer, server.receiver, server.config.supervisor, server.kinematics)
         self.server = server
-        self._btick: BufferTick | None = None
         self._previous_woke: int | None = None
         self._changes = 0
 
-    @property
-    def mode(self) -> str:
-        return self.server.supervisor.mode if self.server.supervisor is not None else WAITING
-
-    def begin(self, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
-        srv = self.server
-        srv.supervisor = ReferenceSupervisor(srv.config.supervisor, state, srv.kinematics)
-        return srv.supervisor.step(monotonic_ns(), BufferTick(None, False, 0, [], 0), None, state, horizon)
-
-    def reference(self, tick: Tick, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
-        srv = self.server
-        now = tick.woke_ns
-        btick = self._btick = srv.buffer.tick(now, horizon)
-        current = btick.current
+    def released(self, now_ns: int, btick: BufferTick) -> None:
+        srv, current = self.server, btick.current
         if btick.fresh and not btick.skipped and current is not None and current.stamps.buffered <= current.due_ns:
-            srv.clock.shift(srv.phase.shift_for(now - current.due_ns, current.session))  # on-time frames only: late ones carry the link's jitter
-        return srv.supervisor.step(now, btick, srv.receiver.last_accepted_ns, state, horizon)
+            srv.clock.shift(srv.phase.shift_for(now_ns - current.due_ns, current.session))  # on-time frames only: late ones carry the link's jitter
 
-    def restart_controller(self) -> bool:
-        return False
+    def on_frame(self, stamps) -> dict[str, int]:
+        return self.server.stats.add_frame(stamps)
 
     def finish(self, record: TickRecord) -> None:
-        srv, cfg, btick, tick = self.server, self.server.config, self._btick, record.tick
-        supervisor = srv.supervisor
+        super().finish(record)
+        srv, cfg, btick, tick = self.server, self.server.config, self.btick, record.tick
+        supervisor = self.supervisor
         tracked = btick.current if btick is not None else None
         fresh = btick is not None and btick.fresh
-        stages = None
-        if fresh and supervisor.mode == TRACKING and tracked is not None:
-            tracked.stamps.policy = record.stamps_ns["policy"]
-            tracked.stamps.pd_target = record.stamps_ns["write"]
-            stages = srv.stats.add_frame(tracked.stamps)
         now = tick.woke_ns
         srv.stats.add_tick(tick.lateness_ns, None if self._previous_woke is None else now - self._previous_woke)
         self._previous_woke = now
@@ -125,8 +104,8 @@ class TeleopReference:
             rec = {"type": "tick", "k": tick.index, "late_us": round(tick.lateness_ns / 1e3, 1), "mode": supervisor.mode, "seq": seqno, "fresh": fresh, "depth": depth}
             if tick.missed:
                 rec["missed"] = tick.missed
-            if stages is not None:
-                rec["us"] = {k: round(v / 1e3, 1) for k, v in stages.items()}
+            if self.stages is not None:
+                rec["us"] = {k: round(v / 1e3, 1) for k, v in self.stages.items()}
             out.write(rec)
         while self._changes < len(supervisor.changes):
             ch = supervisor.changes[self._changes]
@@ -164,15 +143,19 @@ class TeleopServer:
         self.receiver = Receiver(receiver_config, self.buffer)  # builds its own FrameKinematics for its thread
         self.stats = LatencyStats()
         self.history: list[ServedTick] = []
-        self.supervisor: ReferenceSupervisor | None = None
         self.clock: FixedRateClock | None = None
         self.phase: PhaseLock | None = None
         self.priority = "normal priority"
         limits = limits if limits is not None else TargetLimits(actuation=actuation_of(controller))
-        self.kernel = LoopKernel(robot, controller, TeleopReference(self), limits)
+        self.reference = TeleopReference(self)
+        self.kernel = LoopKernel(robot, controller, self.reference, limits)
         self.out = StatusLog(config.log_path, summary_stream)
         self.summary_every = max(1, int(round(config.summary_every_s * config.rate_hz)))
         self._started_ns = 0
+
+    @property
+    def supervisor(self) -> ReferenceSupervisor | None:
+        return self.reference.supervisor
 
     @property
     def controller_errors(self) -> int:

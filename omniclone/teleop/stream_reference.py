@@ -1,0 +1,72 @@
+"""The reference provider of a live teleop stream: the FIFO's frame of each tick, through the supervisor.
+
+Used by `teleop serve` (`server.TeleopReference` adds the phase lock and its log) and by
+`omniclone_g1` when `lerobot-record --teleop.source=udp` runs in the same process
+(`collect.udp_source`): both give the tracker the same window, the released frame and the FIFO's
+look-ahead, with the body positions the receiver computed (FK runs once, in the receiver).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from omniclone.embodiment.frame_kinematics import FrameKinematics
+from omniclone.embodiment.state import RobotState
+from omniclone.motion.frame import ReferenceFrame
+from omniclone.runtime.clock import monotonic_ns
+from omniclone.runtime.loop import TickRecord
+from omniclone.runtime.rate import Tick
+from omniclone.teleop.buffer import BufferTick, FrameBuffer
+from omniclone.teleop.receiver import Receiver
+from omniclone.teleop.supervisor import TRACKING, WAITING, ReferenceSupervisor, SupervisorConfig
+
+
+class StreamReference:
+    """`runtime.loop.ReferenceProvider` over a receiver's FIFO; stamps each tracked frame's `policy` and `pd_target`."""
+
+    def __init__(self, buffer: FrameBuffer, receiver: Receiver, config: SupervisorConfig, kinematics: FrameKinematics | None = None) -> None:
+        self.buffer = buffer
+        self.receiver = receiver
+        self.config = config
+        self.kinematics = kinematics if kinematics is not None else FrameKinematics()  # the loop thread's own
+        self.supervisor: ReferenceSupervisor | None = None
+        self.btick: BufferTick | None = None  # this tick's release
+        self.stages: dict[str, int] | None = None  # the tracked frame's latency stages (None: no fresh frame tracked)
+        self.tracked: ReferenceFrame | None = None  # the reference the latest tick tracked (window[0])
+
+    @property
+    def mode(self) -> str:
+        return self.supervisor.mode if self.supervisor is not None else WAITING
+
+    def begin(self, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
+        self.supervisor = ReferenceSupervisor(self.config, state, self.kinematics)
+        window = self.supervisor.step(monotonic_ns(), BufferTick(None, False, 0, [], 0), None, state, horizon)
+        self.tracked = window[0]
+        return window
+
+    def released(self, now_ns: int, btick: BufferTick) -> None:
+        """Called with each tick's release before the supervisor runs (the phase lock of `teleop serve`)."""
+
+    def reference(self, tick: Tick, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
+        now = tick.woke_ns
+        btick = self.btick = self.buffer.tick(now, horizon)
+        self.released(now, btick)
+        window = self.supervisor.step(now, btick, self.receiver.last_accepted_ns, state, horizon)
+        self.tracked = window[0]
+        return window
+
+    def restart_controller(self) -> bool:
+        return False
+
+    def finish(self, record: TickRecord) -> None:
+        btick = self.btick
+        tracked = btick.current if btick is not None else None
+        self.stages = None
+        if btick is not None and btick.fresh and self.mode == TRACKING and tracked is not None and record.error is None:
+            tracked.stamps.policy = record.stamps_ns["policy"]
+            tracked.stamps.pd_target = record.stamps_ns["write"]
+            self.stages = self.on_frame(tracked.stamps)
+
+    def on_frame(self, stamps) -> dict[str, int] | None:
+        """A fresh frame reached its PD target (`teleop serve` adds it to its latency statistics)."""
+        return None
