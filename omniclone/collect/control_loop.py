@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from omniclone.collect.commands import CommandBuffer
-from omniclone.collect.layout import Command
+from omniclone.collect.layout import Command, frame_to_command
 from omniclone.controller.base import Controller
 from omniclone.embodiment.state import RobotState
 from omniclone.embodiment.timing import POLICY_DT
@@ -193,6 +193,40 @@ class CommandReference:
         loop.samples.push(TickSample(record.tick.index, record.state.time, record.state, record.hands, self._command, loop.commands.mode))
 
 
+class FollowedReference:
+    """Another provider (a live teleop stream, `udp_source.follow`) in the place of the command buffer; samples carry its reference as the command."""
+
+    def __init__(self, loop: ControlLoop, inner) -> None:
+        self.loop = loop
+        self.inner = inner
+        self._restart = False
+
+    @property
+    def mode(self) -> str:
+        return "track" if self.inner.mode == "tracking" else "hold"
+
+    def begin(self, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
+        return self.inner.begin(state, hands, horizon)
+
+    def reference(self, tick: Tick, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
+        self.loop.last_tick_time = state.time
+        return self.inner.reference(tick, state, hands, horizon)
+
+    def restart_controller(self) -> bool:
+        restart, self._restart = self._restart, False
+        return self.inner.restart_controller() or restart
+
+    def request_restart(self) -> None:
+        self._restart = True
+
+    def finish(self, record: TickRecord) -> None:
+        self.inner.finish(record)
+        if record.error is None:
+            command = frame_to_command(record.window[0])
+            self.loop.last_command = command
+            self.loop.samples.push(TickSample(record.tick.index, record.state.time, record.state, record.hands, command, self.mode))
+
+
 class ControlLoop:
     """Runs `controller` on `backend` at 50 Hz in a background thread (see the module docstring), on the runtime's loop kernel."""
 
@@ -209,7 +243,9 @@ class ControlLoop:
         priority: int = 0,
         history: int = 200_000,
         lockstep: bool = False,
+        follow=None,
     ) -> None:
+        """`follow`: a reference provider to track instead of `commands` (a live teleop stream in this process)."""
         self.backend = backend
         self.controller = controller
         self.commands = commands
@@ -219,7 +255,7 @@ class ControlLoop:
         self.lockstep = lockstep
         self.realtime = realtime and not lockstep  # lock-step runs on the caller's pace, never the wall clock
         self.stats = LoopStats(history=history)
-        self.reference = CommandReference(self)
+        self.reference = CommandReference(self) if follow is None else FollowedReference(self, follow)
         self.kernel = LoopKernel(backend, controller, self.reference, limits, errors=ControllerErrorPolicy(fault_after=MAX_CONSECUTIVE_ERRORS),
                                  observers=[self.stats])
         self._stop = threading.Event()

@@ -25,6 +25,7 @@ from omniclone import rotations as rot
 from omniclone.embodiment import head as H
 from omniclone.embodiment.g1 import JOINT_NAMES, NUM_JOINTS
 from omniclone.embodiment.hands import HAND_DEFAULT, HAND_JOINT_NAMES, NUM_HAND_JOINTS
+from omniclone.motion.frame import ReferenceFrame
 
 WAIST_COMPONENTS: tuple[str, ...] = ("qw", "qx", "qy", "qz")
 
@@ -130,6 +131,16 @@ def parse_action(action: Mapping[str, Any]) -> Command:
 def state_vector(joint_pos: np.ndarray, hand_pos: np.ndarray, waist_quat: np.ndarray, head_pos: np.ndarray) -> np.ndarray:
     """The 47-vector of `observation.state` from its parts (the quaternion made canonical)."""
     return np.concatenate([joint_pos, hand_pos, rot.quat_canonical(rot.quat_normalize(np.asarray(waist_quat, dtype=np.float64))), head_pos])
+
+
+def frame_to_command(frame: ReferenceFrame) -> Command:
+    """A reference frame as the command that asks for it (hands open and the head's default where the frame has none)."""
+    return Command(
+        np.asarray(frame.joint_pos, dtype=np.float64),
+        HAND_DEFAULT.copy() if frame.hand_pos is None else np.asarray(frame.hand_pos, dtype=np.float64),
+        rot.quat_canonical(rot.quat_normalize(np.asarray(frame.root_quat, dtype=np.float64))),
+        H.HEAD_DEFAULT.copy() if frame.head_pos is None else np.asarray(frame.head_pos, dtype=np.float64),
+    )
 
 
 def default_command(yaw: float = 0.0) -> Command:

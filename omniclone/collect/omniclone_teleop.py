@@ -10,26 +10,12 @@ from __future__ import annotations
 from functools import cached_property
 from typing import Any
 
-import numpy as np
 from lerobot.teleoperators.teleoperator import Teleoperator
 
-from omniclone import rotations as rot
 from omniclone.collect.config_omniclone_teleop import TELEOP_TYPE, OmniCloneTeleopConfig
 from omniclone.collect import udp_source  # noqa: F401  (registers frame source "udp")
 from omniclone.collect.frame_sources import FrameSource, make_frame_source
-from omniclone.collect.layout import ACTION_NAMES, Command
-from omniclone.embodiment import head as H
-from omniclone.embodiment.hands import HAND_DEFAULT
-from omniclone.motion.frame import ReferenceFrame
-
-
-def frame_to_command(frame: ReferenceFrame) -> Command:
-    return Command(
-        np.asarray(frame.joint_pos, dtype=np.float64),
-        HAND_DEFAULT.copy() if frame.hand_pos is None else np.asarray(frame.hand_pos, dtype=np.float64),
-        rot.quat_canonical(rot.quat_normalize(np.asarray(frame.root_quat, dtype=np.float64))),
-        H.HEAD_DEFAULT.copy() if frame.head_pos is None else np.asarray(frame.head_pos, dtype=np.float64),
-    )
+from omniclone.collect.layout import ACTION_NAMES, frame_to_command
 
 
 class TeleopNotConnectedError(RuntimeError):

@@ -6,6 +6,12 @@ receiver's FIFO of `buffer` frames with zero-order hold — the same path as `om
 When no packet has been accepted for `stale_timeout_s` the source reports the default standing pose at
 the operator's last heading, so a lost operator makes the robot stand rather than freeze mid-motion.
 
+Look-ahead: while the source runs, `omniclone_g1` connected in the same process (lerobot-record,
+lerobot-teleoperate) follows the stream itself (`live_source().follow`): its control loop takes each
+tick's frame and the FIFO's look-ahead through the teleop supervisor, exactly as `teleop serve` does,
+and the teleoperator's action is the reference that loop tracked. Otherwise (no robot following) the
+action is the newest due frame, held.
+
 Building the source binds its socket (a port in use fails here) and waits up to
 `first_frame_timeout_s` (default 10 s) for the first accepted frame; without one it says so in one
 line. `lerobot-record` builds it before it creates the dataset, so neither leaves a dataset root behind.
@@ -23,6 +29,14 @@ from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, NUM_JOINTS
 from omniclone.motion.frame import ReferenceFrame
 
 
+_LIVE: list[UdpFrameSource] = []  # the sources receiving in this process, newest last
+
+
+def live_source() -> UdpFrameSource | None:
+    """The UDP source receiving in this process (the newest), if any."""
+    return _LIVE[-1] if _LIVE else None
+
+
 class UdpFrameSource:
     """The teleop receiver's newest due frame, with a standing-pose fallback once the stream goes stale."""
 
@@ -36,6 +50,7 @@ class UdpFrameSource:
         self.stale_ticks = 0
         self._last: ReferenceFrame | None = None
         self._running = False
+        self.follower = None  # teleop.stream_reference.StreamReference of the robot loop following the stream
 
     def open(self) -> tuple[str, int]:
         """Bind the socket and start receiving (idempotent); raises FrameSourceError when the address is taken."""
@@ -46,6 +61,7 @@ class UdpFrameSource:
                 raise FrameSourceError(f"teleop.listen: {exc}") from None
             self.receiver.start()
             self._running = True
+            _LIVE.append(self)
         return self.receiver.address
 
     def wait_first_frame(self, timeout_s: float) -> None:
@@ -73,10 +89,25 @@ class UdpFrameSource:
     def stop(self) -> None:
         self.receiver.stop()
         self._running = False
+        if self in _LIVE:
+            _LIVE.remove(self)
+        self.follower = None
+
+    def follow(self, ramp_s: float):
+        """A reference provider for a robot loop in this process: the FIFO through the teleop supervisor (with
+        this source's stale timeout, the standing pose as safe hold, `ramp_s` blends); `latest` then reports what it tracks."""
+        from omniclone.teleop.stream_reference import StreamReference
+        from omniclone.teleop.supervisor import SupervisorConfig
+
+        self.follower = StreamReference(self.buffer, self.receiver, SupervisorConfig(stale_timeout_s=self.stale_timeout_ns / 1e9, safe_hold="stand", ramp_s=ramp_s))
+        return self.follower
 
     def latest(self) -> ReferenceFrame | None:
         from omniclone.runtime.clock import monotonic_ns
 
+        follower = self.follower
+        if follower is not None:  # a robot loop releases the frames: report what it tracks
+            return follower.tracked
         now = monotonic_ns()
         tick = self.buffer.tick(now)
         if tick.current is None:

@@ -1,0 +1,87 @@
+"""`--teleop.source=udp` with `omniclone_g1` in one process: the robot loop tracks the FIFO with its look-ahead,
+so the tracker's observations are those `teleop serve` gives it for the same stream (real sockets, the simulated G1)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from omniclone.collect.commands import CommandBuffer
+from omniclone.collect.control_loop import ControlLoop, SampleQueue
+from omniclone.collect.udp_source import UdpFrameSource, live_source
+from omniclone.controller.base import JointReplayController
+from omniclone.controller.observations import observation_from_state, student_layout
+from omniclone.runtime.safety import TargetLimits
+from omniclone.runtime.sim_backend import SimBackend
+from omniclone.teleop.sender import Sender, stream
+from omniclone.teleop.sources import MotionSource
+from omniclone.teleop.supervisor import SupervisorConfig
+from tests.helpers import swaying_clip
+from tests.teleop.pipeline import run_pipeline
+
+pytestmark = pytest.mark.realtime
+
+LAYOUT = student_layout()
+BUFFER = 4  # frames: a released frame has 3 more queued behind it, so the look-ahead is real
+
+
+class WindowRecorder(JointReplayController):
+    horizon = LAYOUT.horizon
+
+    def __init__(self) -> None:
+        self.windows = []
+
+    def act(self, state, reference):
+        self.windows.append(reference)
+        return super().act(state, reference)
+
+
+def _robot_path(seconds: float) -> WindowRecorder:
+    source = UdpFrameSource(("127.0.0.1", 0), key=None, buffer=BUFFER, stale_timeout_s=0.5)
+    address = source.open()
+    assert live_source() is source
+    backend = SimBackend(camera="none")
+    backend.connect()
+    recorder = WindowRecorder()
+    loop = ControlLoop(backend, recorder, CommandBuffer(), TargetLimits(), SampleQueue(), follow=source.follow(ramp_s=0.0))
+    try:
+        loop.start()
+        motion = MotionSource(swaying_clip(seconds=3.0), 50.0, loop=True)
+        stream(motion, Sender(address), rate_hz=50.0, duration_s=seconds)
+        assert loop.last_command is not None
+        np.testing.assert_array_equal(loop.last_command.joint_pos, source.latest().joint_pos)  # the action is what the loop tracked
+    finally:
+        loop.stop()
+        source.stop()
+        backend.disconnect()
+    assert live_source() is None
+    return recorder
+
+
+def _by_current_frame(recorder: WindowRecorder) -> dict[float, list]:
+    """Each window whose current frame is a stream frame, keyed by that frame's time (the last tick that tracked it)."""
+    return {round(w[0].time, 6): w for w in recorder.windows if w[0].body_pos is not None and w[0].time > 0}
+
+
+def test_the_robot_loop_gives_the_tracker_the_same_look_ahead_as_teleop_serve():
+    served = WindowRecorder()
+    run_pipeline(2.0, controller=served, buffer_frames=BUFFER, supervisor=SupervisorConfig(ramp_s=0.0), tail_s=0.0)
+    robot = _robot_path(2.0)
+    a, b = _by_current_frame(served), _by_current_frame(robot)
+    common = sorted(set(a) & set(b))
+    assert len(common) > 60
+    state = SimBackend(camera="none")
+    state.connect()
+    standing = state.read_state()
+    state.disconnect()
+    same = 0
+    for t in common:
+        times_a, times_b = [f.time for f in a[t]], [f.time for f in b[t]]
+        assert len(set(times_b)) > 1, "the robot's window repeats one frame: no look-ahead"
+        if times_a == times_b:
+            same += 1
+            zero = np.zeros(29)
+            np.testing.assert_array_equal(observation_from_state(LAYOUT, standing, a[t], zero), observation_from_state(LAYOUT, standing, b[t], zero))
+            for fa, fb in zip(a[t], b[t]):
+                np.testing.assert_array_equal(fa.body_pos, fb.body_pos)  # the receiver's FK, reused: not run again
+    assert same >= 0.8 * len(common), f"{same} of {len(common)} windows alike"
