@@ -1,7 +1,8 @@
 """The robot's command buffer: the latest whole-body command, a safe hold when commands stop, and
 the reference frame the controller tracks at each 50 Hz tick.
 
-Modes, decided at every tick from the age of the latest command (robot clock):
+Modes, decided at every tick from the age of the latest command (robot clock) by the runtime's one
+engage / hold state machine (`runtime.engage.Engagement`):
 - HOLD before the first command and after `timeout_s` without one: the reference moves over
   `hold_blend_s` from wherever it was to the safe pose — the default standing pose, upright at the
   current heading, hands open, head at its default — and stays there;
@@ -24,6 +25,7 @@ from omniclone import rotations as rot
 from omniclone.collect.layout import Command, default_command
 from omniclone.embodiment.state import RobotState
 from omniclone.motion.frame import ReferenceFrame
+from omniclone.runtime.engage import SAFE_HOLD, TRACKING, Engagement
 
 VELOCITY_FILTER: float = 0.5  # weight of the newest finite difference in the velocity low-pass
 
@@ -56,9 +58,8 @@ class CommandBuffer:
         self._latest_time = -np.inf
         self.received = 0
         # control-thread state
-        self._mode = "hold"
+        self._engagement = Engagement(policy.engage_blend_s, policy.hold_blend_s)
         self._blend_from: Command | None = None
-        self._blend_start = 0.0
         self._current: Command | None = None
         self._prev: Command | None = None
         self._joint_vel = np.zeros(29)
@@ -77,26 +78,24 @@ class CommandBuffer:
 
     @property
     def mode(self) -> str:
-        return self._mode
+        """"track" while tracking commands, "hold" before the first and after they stopped."""
+        return "track" if self._engagement.mode == TRACKING else "hold"
 
     def command_at(self, now: float, state: RobotState) -> Command:
         """The command to track at time `now` (robot clock), after the hold/engage logic."""
         latest, stamp = self.latest()
         fresh = latest is not None and now - stamp <= self.policy.timeout_s
+        engagement = self._engagement
         if self._current is None:  # first tick: hold where the robot stands
-            self._current = self._safe_pose(state)
-            self._blend_from, self._blend_start = self._current, now
-        if fresh and self._mode == "hold":
-            self._mode, self._blend_from, self._blend_start = "track", self._current, now
-        elif not fresh and self._mode == "track":
-            self._mode, self._blend_from, self._blend_start = "hold", self._current, now
-            self.holds += 1
-        if self._mode == "track":
-            target, span = latest, self.policy.engage_blend_s
-        else:
-            target, span = self._safe_pose(state, self._current), self.policy.hold_blend_s
-        w = 1.0 if span <= 0 else (now - self._blend_start) / span
-        self._current = blend_commands(self._blend_from, target, w) if w < 1.0 else target.copy()
+            self._current = self._blend_from = self._safe_pose(state)
+            engagement.restart_ramp(now, self.policy.hold_blend_s)
+        changed = engagement.update(now, live=fresh, stale=not fresh)
+        if changed is not None:
+            self._blend_from = self._current
+            self.holds += changed == SAFE_HOLD
+        target = latest if engagement.mode == TRACKING else self._safe_pose(state, self._current)
+        w = engagement.progress(now)
+        self._current = blend_commands(self._blend_from, target, w) if w is not None else target.copy()
         return self._current
 
     def reference_at(self, now: float, dt: float, state: RobotState) -> tuple[Command, ReferenceFrame]:

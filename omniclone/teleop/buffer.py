@@ -32,7 +32,7 @@ class FrameStamps:
     buffered: int = 0  # validated and queued
     released: int = 0  # taken by the control loop
     policy: int = 0  # the controller returned
-    pd_target: int = 0  # PD targets limited and handed to the robot (the back-end's write returned)
+    pd_target: int = 0  # PD targets through the target limits, handed to the back-end's write
     same_clock: bool = True  # sender stamps are exact (same machine); else mapped along the fastest path
 
 

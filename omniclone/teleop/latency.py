@@ -7,7 +7,8 @@ Stages of one frame (each the time between two stamps of `FrameStamps`):
   receive   arrival -> buffered          (socket queue, decode, validate, authenticate, fill, queue)
   buffer    buffered -> released         (the FIFO's deliberate delay plus the wait for the next tick)
   policy    released -> policy           (supervisor's reference window, controller.act returned)
-  pd_target policy -> pd_target          (target limits, the back-end's write returned: a DDS send, or the sim's physics step)
+  pd_target policy -> pd_target          (the target limits: the PD targets are ready for the back-end; its write, a DDS send
+                                         or the simulator's physics step, is the kernel's own `write` stage)
 Derived: overhead = receive + policy + pd_target (a frame's arrival to its PD target, FIFO excluded);
 end_to_end = capture -> pd_target. Sender stamps are exact when sender and receiver share a machine.
 """

@@ -64,7 +64,7 @@ class StreamReference:
         self.stages = None
         if btick is not None and btick.fresh and self.mode == TRACKING and tracked is not None and record.error is None:
             tracked.stamps.policy = record.stamps_ns["policy"]
-            tracked.stamps.pd_target = record.stamps_ns["write"]
+            tracked.stamps.pd_target = record.stamps_ns["limits"]
             self.stages = self.on_frame(tracked.stamps)
 
     def on_frame(self, stamps) -> dict[str, int] | None:

@@ -18,9 +18,9 @@ from omniclone.teleop.buffer import BufferTick
 from omniclone.embodiment.frame_kinematics import FrameKinematics
 from omniclone.teleop.reference import blend, smoothstep, standing_frame
 
-WAITING = "waiting"
-TRACKING = "tracking"
-SAFE_HOLD = "safe_hold"
+from omniclone.runtime.engage import SAFE_HOLD, TRACKING, WAITING, Engagement
+
+__all__ = ["SAFE_HOLD", "TRACKING", "WAITING", "ModeChange", "ReferenceSupervisor", "SupervisorConfig"]
 
 SAFE_HOLDS: tuple[str, ...] = ("stand", "last")  # ramp to the default standing pose where the robot is / keep the last good frame
 
@@ -54,41 +54,39 @@ class ReferenceSupervisor:
     def __init__(self, config: SupervisorConfig, initial_state: RobotState, kinematics: FrameKinematics | None = None) -> None:
         self.config = config
         self.kinematics = kinematics
-        self.mode = WAITING
+        self.engagement = Engagement(config.ramp_s * 1e9)
         self.changes: list[ModeChange] = []
         self._hold_frame = standing_frame(initial_state, 0.0, kinematics)
         self._last_output: list[ReferenceFrame] = [self._hold_frame]
-        self._ramp_from: list[ReferenceFrame] | None = None
-        self._ramp_start_ns = 0
+        self._ramp_from: list[ReferenceFrame] = self._last_output
         self._session: int | None = None
         self.ramping = False
 
-    def _switch(self, now_ns: int, mode: str, why: str) -> None:
-        self.changes.append(ModeChange(now_ns, self.mode, mode, why))
-        self.mode = mode
-        self._start_ramp(now_ns)
-
-    def _start_ramp(self, now_ns: int) -> None:
-        self._ramp_from = self._last_output
-        self._ramp_start_ns = now_ns
+    @property
+    def mode(self) -> str:
+        return self.engagement.mode
 
     def step(self, now_ns: int, tick: BufferTick, last_accepted_ns: int | None, state: RobotState, horizon: int = 0) -> list[ReferenceFrame]:
         """The reference window (1 + horizon frames) to track at `now_ns`."""
         cfg = self.config
         stale = last_accepted_ns is None or now_ns - last_accepted_ns > cfg.stale_timeout_s * 1e9
         current = tick.current
-        if self.mode == WAITING and current is not None and not stale:
-            self._session = current.session
-            self._switch(now_ns, TRACKING, "first frame")
-        elif self.mode == TRACKING and stale:
-            self._enter_safe_hold(now_ns, state, current)
-        elif self.mode == SAFE_HOLD and not stale and tick.fresh:
-            self._session = current.session if current is not None else None
-            self._switch(now_ns, TRACKING, "stream resumed")
+        old = self.mode
+        live = not stale and (current is not None if old == WAITING else tick.fresh)
+        if old == TRACKING and stale:  # the hold frame of the safe hold is where the robot is now
+            self._hold_frame = self._safe_frame(state, current)
+        new = self.engagement.update(now_ns, live=live, stale=stale)
+        if new is not None:
+            self._ramp_from = self._last_output
+            why = {WAITING: "first frame", SAFE_HOLD: "stream resumed"}.get(old) if new == TRACKING else f"no packet for {cfg.stale_timeout_s:g} s"
+            self.changes.append(ModeChange(now_ns, old, new, why))
+            if new == TRACKING:
+                self._session = current.session if current is not None else None
         elif self.mode == TRACKING and current is not None and current.session != self._session:
             self._session = current.session
             self.changes.append(ModeChange(now_ns, TRACKING, TRACKING, "new sender session"))
-            self._start_ramp(now_ns)
+            self._ramp_from = self._last_output
+            self.engagement.restart_ramp(now_ns)
 
         if self.mode == TRACKING and current is not None:
             target = [current.frame] + tick.lookahead
@@ -98,24 +96,16 @@ class ReferenceSupervisor:
         self._last_output = window
         return window
 
-    def _enter_safe_hold(self, now_ns: int, state: RobotState, current) -> None:
+    def _safe_frame(self, state: RobotState, current) -> ReferenceFrame:
         if self.config.safe_hold == "stand" or current is None:
-            self._hold_frame = standing_frame(state, current.frame.time if current is not None else 0.0, self.kinematics)
-        else:
-            self._hold_frame = current.frame
-        self._switch(now_ns, SAFE_HOLD, f"no packet for {self.config.stale_timeout_s:g} s")
+            return standing_frame(state, current.frame.time if current is not None else 0.0, self.kinematics)
+        return current.frame
 
     def _ramped(self, now_ns: int, target: list[ReferenceFrame]) -> list[ReferenceFrame]:
-        if self._ramp_from is None:
-            self.ramping = False
+        alpha = self.engagement.progress(now_ns)
+        self.ramping = alpha is not None
+        if alpha is None:
             return target
-        ramp_ns = self.config.ramp_s * 1e9
-        alpha = 1.0 if ramp_ns <= 0 else (now_ns - self._ramp_start_ns) / ramp_ns
-        if alpha >= 1.0:
-            self._ramp_from = None
-            self.ramping = False
-            return target
-        self.ramping = True
         w = smoothstep(alpha)
         src = self._ramp_from
         return [blend(src[min(k, len(src) - 1)], t, w, self.kinematics) for k, t in enumerate(target)]

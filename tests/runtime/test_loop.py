@@ -50,6 +50,33 @@ class SlowLimits(TargetLimits):
         return super().apply(targets, joint_pos)
 
 
+class StillRobot:
+    """A back-end that costs nothing: the standing G1, targets taken and dropped (the stage test times the kernel, not physics)."""
+
+    camera = None
+    camera_shape = (0, 0, 3)
+
+    def __init__(self, state) -> None:
+        self.state = state
+        self.written = 0
+
+    def connect(self) -> None: ...
+
+    def disconnect(self) -> None: ...
+
+    def read_state(self):
+        return self.state
+
+    def read_hands(self):
+        return np.zeros(12)
+
+    def write_targets(self, targets) -> None:
+        self.written += 1
+
+    def stats(self):
+        return {}
+
+
 class FailingController(JointReplayController):
     def act(self, state, reference):
         raise RuntimeError("no policy today")
@@ -81,7 +108,9 @@ def _median_ms(records: list[TickRecord]) -> dict[str, float]:
 def test_a_slowed_stage_shows_up_in_that_stage_only(backend, slow):
     controller = SlowController() if slow == "policy" else JointReplayController()
     limits = SlowLimits() if slow == "limits" else TargetLimits()
-    median = _median_ms(_ticks(LoopKernel(backend, controller, StandingReference(), limits), 15))
+    robot = StillRobot(backend.read_state())
+    median = _median_ms(_ticks(LoopKernel(robot, controller, StandingReference(), limits), 15))
+    assert robot.written == 15
     assert median[slow] >= SLOW_S * 1e3
     for stage, ms in median.items():
         if stage != slow:
