@@ -234,8 +234,10 @@ def loop_thread(priority: int, switch_interval_s: float | None, name: str) -> It
 
 @contextmanager
 def frozen_heap() -> Iterator[None]:
-    """Everything built so far is permanent while the loop runs: the garbage collector's pauses stay short."""
-    gc.collect()
+    """Everything built so far is permanent while the loop runs: the garbage collector's pauses stay short.
+
+    No full collection first: with torch loaded it holds the GIL for ~100 ms, which the DDS threads of a
+    connected unitree back-end see as a stale robot (it damps)."""
     gc.freeze()
     try:
         yield

@@ -224,6 +224,7 @@ class TeleopServer:
             "buffer": asdict(self.buffer.counters),
             "latency_exact_clock": self.stats.exact_clock,
             "latency": {k: (None if isinstance(v, float) and v != v else v) for k, v in self.stats.summary(nominal_period_ns=self.buffer.period_ns).items()},
+            "robot": self.robot.stats(),  # the back-end's counters (a unitree robot's damping reason, ...)
         }
 
     def summary_line(self, last: int | None) -> str:

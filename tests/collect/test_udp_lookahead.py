@@ -74,14 +74,21 @@ def test_the_robot_loop_gives_the_tracker_the_same_look_ahead_as_teleop_serve():
     state.connect()
     standing = state.read_state()
     state.disconnect()
-    same = 0
+    frames_a = {round(f.time, 6): f for w in a.values() for f in w}
+    deep = same = 0
+    zero = np.zeros(29)
     for t in common:
-        times_a, times_b = [f.time for f in a[t]], [f.time for f in b[t]]
-        assert len(set(times_b)) > 1, "the robot's window repeats one frame: no look-ahead"
-        if times_a == times_b:
+        wa, wb = a[t], b[t]
+        for f in wb:  # every frame the robot's tracker saw is the stream's frame as teleop serve's tracker saw it
+            fa = frames_a.get(round(f.time, 6))
+            if fa is not None:
+                np.testing.assert_array_equal(f.joint_pos, fa.joint_pos)
+                np.testing.assert_array_equal(f.body_pos, fa.body_pos)  # the receiver's FK, reused: not run again
+        deep += len({f.time for f in wb}) >= 3
+        # which queued frames a tick samples depends on where it falls against the arrivals (each path has its own
+        # clock phase); where the windows are alike, the tracker's observation is exactly alike
+        if [f.time for f in wa] == [f.time for f in wb]:
             same += 1
-            zero = np.zeros(29)
-            np.testing.assert_array_equal(observation_from_state(LAYOUT, standing, a[t], zero), observation_from_state(LAYOUT, standing, b[t], zero))
-            for fa, fb in zip(a[t], b[t]):
-                np.testing.assert_array_equal(fa.body_pos, fb.body_pos)  # the receiver's FK, reused: not run again
-    assert same >= 0.8 * len(common), f"{same} of {len(common)} windows alike"
+            np.testing.assert_array_equal(observation_from_state(LAYOUT, standing, wa, zero), observation_from_state(LAYOUT, standing, wb, zero))
+    assert deep >= 0.8 * len(common), f"only {deep} of {len(common)} robot windows looked 2 frames ahead"
+    assert same >= len(common) / 3, f"{same} of {len(common)} windows alike"
