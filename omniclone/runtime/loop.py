@@ -27,7 +27,6 @@ import numpy as np
 
 from omniclone.controller.base import Controller, TrackerAction
 from omniclone.embodiment import head as H
-from omniclone.embodiment.hands import HAND_DEFAULT
 from omniclone.embodiment.state import RobotState
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.runtime.backend import RobotBackend

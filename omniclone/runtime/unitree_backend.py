@@ -25,7 +25,6 @@ import logging
 import signal
 import threading
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
