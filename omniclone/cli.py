@@ -13,15 +13,12 @@ import pkgutil
 import sys
 
 import omniclone.commands
+from omniclone.commands import CommandError
 
 
 def command_modules() -> list[str]:
     """The job modules under omniclone/commands (every module not starting with an underscore)."""
     return sorted(m.name for m in pkgutil.iter_modules(omniclone.commands.__path__) if not m.name.startswith("_"))
-
-
-class CommandError(Exception):
-    """A user-facing failure: printed as one line, exit status 2."""
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -12,7 +12,7 @@ import json
 import time
 from pathlib import Path
 
-from omniclone.cli import CommandError
+from omniclone.commands import CommandError
 
 EVALUATION_SEED = 0  # OmniBench's evaluation suite; never trained on
 _COMMAND_KEYS = {"backend", "stage", "generate_suites", "suite_root", "finetune"}

@@ -64,7 +64,7 @@ def _build(args: argparse.Namespace) -> int:
 
     from omniclone.bench.builder import GenerationError, build_suite, statistics_table
     from omniclone.bench.strata import Stratum
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
 
     try:
         strata = [Stratum.parse(s) for s in args.strata] if args.strata else None
@@ -92,7 +92,7 @@ def _import(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from omniclone.bench.builder import import_clips, statistics_table
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.motion import MotionFormatError
 
     bar = tqdm(total=len(args.clips), unit="file", desc="bench import")
@@ -132,7 +132,7 @@ def _stats(args: argparse.Namespace) -> int:
     from omniclone.bench.builder import statistics_table
     from omniclone.bench.errors import SuiteError
     from omniclone.bench.suite import load_manifest
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
 
     try:
         manifest = load_manifest(args.suite)
@@ -146,7 +146,7 @@ def _exported(spec, out: Path):
     """A tracker .pt checkpoint as the ONNX the runner loads (exported once into the results folder)."""
     from dataclasses import replace
 
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
 
     if spec.kind != "tracker" or Path(spec.path).suffix == ".onnx":
         return spec
@@ -171,7 +171,7 @@ def _run(args: argparse.Namespace) -> int:
     from omniclone.bench.policies import parse_policy, unique_names
     from omniclone.bench.report import write_reports
     from omniclone.bench.runner import run_benchmark
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
 
     try:
         specs = unique_names([parse_policy(s) for s in args.policy])
@@ -205,7 +205,7 @@ def _report(args: argparse.Namespace) -> int:
 
     from omniclone.bench.report import write_reports
     from omniclone.bench.runner import EPISODES_DIR, load_episode
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
 
     root = Path(args.results)
     folders = sorted(p for p in (root / EPISODES_DIR).glob("*") if p.is_dir())

@@ -22,7 +22,7 @@ def register(subparsers) -> None:
 
 
 def _recipe(args) -> int:
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.motion.recipe import RecipeError, build_library, format_library, load_recipe
     from omniclone.motion.sources import SourceUnavailableError
 

@@ -90,7 +90,7 @@ def register(subparsers) -> None:
 
 
 def _require_dataset(root: Path) -> None:
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
 
     if not (root / "meta" / "info.json").is_file():
         raise CommandError(f"{root}: not a LeRobot dataset ({'no meta/info.json' if root.is_dir() else 'no such directory'})")
@@ -98,7 +98,7 @@ def _require_dataset(root: Path) -> None:
 
 def _validated(root: Path, *, repair: bool, purpose: str):
     """The dataset's report, its repairs printed; a CommandError listing the problems when there are any."""
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.collect.validate import validate_dataset
 
     _require_dataset(root)
@@ -125,7 +125,7 @@ def run_validate(args: argparse.Namespace) -> int:
 
 
 def run_upload(args: argparse.Namespace) -> int:
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
 
     root = Path(args.root)
     if "/" not in args.repo_id or args.repo_id.count("/") != 1 or not all(args.repo_id.split("/")):
@@ -162,7 +162,7 @@ def run_upload(args: argparse.Namespace) -> int:
 
 
 def run_replay(args: argparse.Namespace) -> int:
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
 
     _require_dataset(Path(args.root))  # before the heavy imports; LeRobot would look for it on the Hub
     from tqdm import tqdm
@@ -196,7 +196,7 @@ def run_replay(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.collect.groot_export import ExportError, export_groot
     from omniclone.vla.groot_protocol import isaac_gr00t_config_source
 

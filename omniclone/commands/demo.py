@@ -66,7 +66,7 @@ def config_from_args(args: argparse.Namespace) -> DemoConfig:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.demo.config import DemoInputError
     from omniclone.demo.pipeline import StageError, run_demo
 

@@ -60,7 +60,7 @@ def _formats() -> tuple[str, ...]:
 
 
 def _load(path: str, fmt: str | None = None, source_fps: float | None = None, on_limit: str = "report"):
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.motion import MotionFormatError, load_motion
 
     try:
@@ -82,7 +82,7 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _convert(args: argparse.Namespace) -> int:
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.motion import save_motion
 
     clip = _load(args.input, args.input_format, args.source_fps, args.on_limit)
@@ -99,7 +99,7 @@ def _convert(args: argparse.Namespace) -> int:
 def _render(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.sim.playback import render_clip
 
     clip = _load(args.file, None, args.source_fps)

@@ -58,7 +58,7 @@ def _retarget(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.motion import MotionFormatError, save_motion
     from omniclone.motion.validate import MotionWarning
     from omniclone.retarget import OFFLINE_CONFIG, RetargetInputError, follow_quality, load_human_motion, motion_quality, retarget

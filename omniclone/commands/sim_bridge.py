@@ -30,7 +30,7 @@ def register(subparsers) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     import sys
 
     from omniclone.unitree.bridge import SWITCH_INTERVAL_S, BridgeConfig, SimBridge

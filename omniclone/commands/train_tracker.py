@@ -71,7 +71,7 @@ def _recipe_training(path: str) -> dict:
 
     if Path(path).suffix.lower() not in (".yaml", ".yml"):
         return {}
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.motion.recipe import RecipeError, load_recipe
 
     try:
@@ -86,7 +86,7 @@ def _gpus(text: str) -> tuple[int, ...] | str:
     try:
         return tuple(int(x) for x in text.split(",") if x.strip())
     except ValueError:
-        from omniclone.cli import CommandError
+        from omniclone.commands import CommandError
 
         raise CommandError(f"--gpus {text!r}: expected comma-separated integers such as 0,1 or 'all'") from None
 
@@ -94,7 +94,7 @@ def _gpus(text: str) -> tuple[int, ...] | str:
 def _run(args) -> int:
     from pathlib import Path
 
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
 
     if not Path(args.recipe).is_file():
         raise CommandError(f"--recipe {args.recipe}: no such file (a recipe .yaml or a motion .npz/.csv/.pkl)")

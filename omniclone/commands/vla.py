@@ -135,7 +135,7 @@ def _serve(args: argparse.Namespace) -> int:
     import json
     import time
 
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.vla.executor import ExecutorConfig
     from omniclone.vla.policy import PolicyError
 
@@ -202,7 +202,7 @@ def _serve(args: argparse.Namespace) -> int:
 def _parse_sets(items: list[str]) -> dict[str, dict]:
     import yaml
 
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
 
     out: dict[str, dict] = {"policy": {}, "train": {}}
     for item in items:
@@ -219,7 +219,7 @@ def _train_isaac_gr00t(args: argparse.Namespace, recipe, overrides: dict, output
     import shlex
     import subprocess
 
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.collect.groot_export import ExportError, export_groot
     from omniclone.commands.dataset import GR00T_CONFIG_FILE
     from omniclone.vla.groot_protocol import isaac_gr00t_config_source
@@ -260,7 +260,7 @@ def _train(args: argparse.Namespace) -> int:
     import subprocess
     import time
 
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.vla.train import (
         RecipeError,
         build_training_view,
@@ -321,7 +321,7 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _policy_server(args: argparse.Namespace) -> int:
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.teleop.address import format_endpoint, is_loopback, parse_endpoint
     from omniclone.vla.groot_server import ChunkPolicyService, GR00TPolicyServer
     from omniclone.vla.policy import PolicyError
