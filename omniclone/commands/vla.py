@@ -135,7 +135,7 @@ def _serve(args: argparse.Namespace) -> int:
     import json
     import time
 
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.vla.executor import ExecutorConfig
     from omniclone.vla.policy import PolicyError
 
@@ -145,8 +145,7 @@ def _serve(args: argparse.Namespace) -> int:
         raise CommandError(str(exc)) from None
     if args.duration is not None and args.duration <= 0:
         raise CommandError(f"--duration must be positive, got {args.duration}")
-    from omniclone.collect.backend import BACKENDS, BackendError, make_backend
-    from omniclone.collect.config_omniclone_g1 import OmniCloneG1Config
+    from omniclone.runtime.backend import BACKENDS, BackendConfig, BackendError, make_backend
     from omniclone.collect.controllers import make_controller
     from omniclone.unitree.config import UnitreeBackendConfig
     from omniclone.vla.serve import ServeConfig, VLAServer
@@ -166,7 +165,7 @@ def _serve(args: argparse.Namespace) -> int:
         raise CommandError(str(exc)) from None
     log = None if args.no_log else Path(args.log or f"outputs/vla/serve-{time.strftime('%Y%m%d-%H%M%S')}.jsonl")
     config = ServeConfig(executor=executor, task=args.task, realtime_priority=0 if args.no_realtime else 10, log_path=log)
-    robot_config = OmniCloneG1Config(backend=args.robot, camera=args.camera if policy.needs_image else "none",
+    robot_config = BackendConfig(backend=args.robot, camera=args.camera if policy.needs_image else "none",
                                      unitree=UnitreeBackendConfig(interface=args.interface))
     from omniclone.embodiment.actuation import actuation_of
 
@@ -203,7 +202,7 @@ def _serve(args: argparse.Namespace) -> int:
 def _parse_sets(items: list[str]) -> dict[str, dict]:
     import yaml
 
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
 
     out: dict[str, dict] = {"policy": {}, "train": {}}
     for item in items:
@@ -220,7 +219,7 @@ def _train_isaac_gr00t(args: argparse.Namespace, recipe, overrides: dict, output
     import shlex
     import subprocess
 
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.collect.groot_export import ExportError, export_groot
     from omniclone.commands.dataset import GR00T_CONFIG_FILE
     from omniclone.vla.groot_protocol import isaac_gr00t_config_source
@@ -261,7 +260,7 @@ def _train(args: argparse.Namespace) -> int:
     import subprocess
     import time
 
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.vla.train import (
         RecipeError,
         build_training_view,
@@ -322,7 +321,7 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _policy_server(args: argparse.Namespace) -> int:
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.teleop.address import format_endpoint, is_loopback, parse_endpoint
     from omniclone.vla.groot_server import ChunkPolicyService, GR00TPolicyServer
     from omniclone.vla.policy import PolicyError
