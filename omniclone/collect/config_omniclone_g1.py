@@ -61,6 +61,9 @@ class OmniCloneG1Config(RobotConfig):
     # Real-time (SCHED_FIFO) priority of the 50 Hz control thread (the sim camera's is one less) when
     # the OS allows it; > 0 also makes Python hand the GIL over within 1 ms. 0 = normal scheduling.
     control_thread_priority: int = 10
+    # With --display_data=true (rerun): also log the tracking error per joint group and lay out the head
+    # camera, the tracking error and one state-vs-command plot per joint group (omniclone.collect.display).
+    display_views: bool = True
     # Write the control-loop and camera statistics here as JSON at disconnect (optional).
     stats_path: str | None = None
 

@@ -25,6 +25,7 @@ from omniclone.collect.commands import CommandBuffer, HoldPolicy
 from omniclone.collect.config_omniclone_g1 import ROBOT_TYPE, OmniCloneG1Config
 from omniclone.collect.control_loop import ControlLoop, SampleQueue, TickSample
 from omniclone.collect.controllers import make_controller
+from omniclone.collect.display import RecordView
 from omniclone.collect.errors import RecordingConfigError
 from omniclone.collect.layout import ACTION_NAMES, CAMERA_KEY, STATE_NAMES, parse_action, state_vector
 from omniclone.collect.safety import TargetLimits
@@ -100,6 +101,7 @@ class OmniCloneG1(Robot):
             raise RecordingConfigError(f"robot.controller={config.controller}, robot.checkpoint={config.checkpoint}: {exc}") from None
         durable.install(min_free_mb=config.min_free_disk_mb)
         self.cameras = {} if config.camera == "none" else {CAMERA_KEY: HeadCamera(config.camera_fps, H.HEAD_CAMERA_HEIGHT, H.HEAD_CAMERA_WIDTH)}
+        self.display = RecordView(with_camera=bool(self.cameras)) if config.display_views else None
         self.backend = None
         self.loop: ControlLoop | None = None
         self.commands: CommandBuffer | None = None
@@ -252,6 +254,8 @@ class OmniCloneG1(Robot):
         head = s.head_pos if s.head_pos is not None else H.HEAD_DEFAULT
         values = state_vector(s.joint_pos, sample.hands, s.imu_quat, head)
         obs: dict[str, Any] = dict(zip(STATE_NAMES, values.tolist(), strict=True))
+        if self.display is not None:  # rerun views of --display_data=true (a no-op without it)
+            self.display.log_tick(values, sample.command.to_vector(), self.commands.received > 0)
         if image is not None:
             obs[CAMERA_KEY] = image
         return obs

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from omniclone.commands._view import add_view_arguments, open_view
+
 DEFAULT_ENDPOINT = "127.0.0.1:9870"
 
 
@@ -54,6 +56,7 @@ def register(subparsers) -> None:
     serve.add_argument("--no-phase-lock", action="store_true",
                        help="keep the loop's phase fixed (default: shift it, at most 0.25 ms per tick, so ticks land ~2 ms after frames fall due)")
     serve.add_argument("--quiet", action="store_true", help="no live summary line")
+    add_view_arguments(serve)
     serve.set_defaults(handler=_serve)
 
     send = sub.add_parser(
@@ -174,6 +177,12 @@ def _serve(args: argparse.Namespace) -> int:
     except (ValueError, OSError) as exc:
         robot.close()
         raise CommandError(str(exc)) from None
+    try:
+        server.view = open_view(args, "omniclone_teleop")
+    except CommandError:
+        server.receiver.stop()
+        robot.close()
+        raise
     auth = "authenticated (HMAC-SHA256)" if server.receiver.require_auth else "unauthenticated"
     print(
         f"serving on {format_endpoint(address)} ({auth}); robot {args.robot}, controller {type(controller).__name__}, "
@@ -187,6 +196,8 @@ def _serve(args: argparse.Namespace) -> int:
         report = server.report()
     finally:
         robot.close()
+        if server.view is not None:
+            server.view.close()
     if args.realtime:
         print(f"priority: loop {report['priority']}, receiver {report['receiver_priority']}")
     rx = report["receiver"]

@@ -7,6 +7,7 @@ import os
 import sys
 from pathlib import Path
 
+from omniclone.commands._view import add_view_arguments, open_view
 from omniclone.vla.environment import PARENT_ENV, TOKEN_ENV
 from omniclone.vla.groot_wires import AUTO, WIRE_MNP, WIRE_NPY, WIRES
 
@@ -55,6 +56,7 @@ def register(subparsers) -> None:
     serve.add_argument("--no-log", action="store_true", help="write no log")
     serve.add_argument("--no-realtime", action="store_true", help="normal scheduling for the control thread (default: SCHED_FIFO where permitted)")
     serve.add_argument("--quiet", action="store_true", help="no live status line")
+    add_view_arguments(serve)
     serve.set_defaults(handler=_serve)
 
     train = subparsers.add_parser(
@@ -171,6 +173,7 @@ def _serve(args: argparse.Namespace) -> int:
     from omniclone.embodiment.actuation import actuation_of
 
     backend = make_backend(robot_config, actuation_of(controller))
+    view = None
     try:
         try:
             backend.connect()
@@ -181,6 +184,7 @@ def _serve(args: argparse.Namespace) -> int:
                                status_stream=None if args.quiet else sys.stderr)
         except (PolicyError, ValueError) as exc:
             raise CommandError(str(exc)) from None
+        server.view = view = open_view(args, "omniclone_vla")
         print(
             f"serving {policy.description}: chunk {args.chunk}, exec {args.exec_steps}, blend {executor.blend}; "
             f"{len(policy.action_names)} action columns; robot {args.robot}, controller {controller_name}"
@@ -192,6 +196,8 @@ def _serve(args: argparse.Namespace) -> int:
         except PolicyError as exc:
             raise CommandError(str(exc)) from None
     finally:
+        if view is not None:
+            view.close()
         backend.disconnect()
         policy.close()
     print(json.dumps({k: report[k] for k in ("ticks", "deadline_misses", "skipped_deadlines", "chunks_received", "chunks_executed",

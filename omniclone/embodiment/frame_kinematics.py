@@ -42,6 +42,11 @@ class FrameKinematics:
         frame.body_pos, frame.body_quat = self.body_poses(frame.root_pos, frame.root_quat, frame.joint_pos)
         return frame
 
+    def body_parents(self) -> np.ndarray:
+        """Index into BODY_NAMES of each body's parent link in the MJCF tree (-1 for the pelvis, a child of the world)."""
+        index = {int(b): i for i, b in enumerate(self._bodies)}
+        return np.array([index.get(int(self.model.body_parentid[b]), -1) for b in self._bodies], dtype=np.int64)
+
 
 _per_thread = threading.local()
 

@@ -31,6 +31,7 @@ from omniclone.teleop.phase import PhaseLock, PhaseLockConfig
 from omniclone.embodiment.frame_kinematics import FrameKinematics
 from omniclone.teleop.robot import TeleopRobot
 from omniclone.teleop.supervisor import TRACKING, ReferenceSupervisor, SupervisorConfig
+from omniclone.viz.live_view import LiveView
 
 
 @dataclass
@@ -73,8 +74,10 @@ class TeleopServer:
         *,
         kinematics: FrameKinematics | None = None,
         summary_stream: TextIO | None = sys.stderr,
+        view: LiveView | None = None,
     ) -> None:
         self.config = config
+        self.view = view  # per-tick hook: the live view (`omniclone.viz`), opened and closed by the caller
         self.controller = controller
         self.robot = robot
         self.kinematics = kinematics if kinematics is not None else FrameKinematics()  # the loop thread's own
@@ -164,6 +167,8 @@ class TeleopServer:
                     tracked.stamps.pd_target = t_pd
                     stages = self.stats.add_frame(tracked.stamps)
                 state = self.robot.state()
+                if self.view is not None:
+                    self.view.log_tick(tick.index, state, window[0], None if stages is None else {k: v / 1e6 for k, v in stages.items()}, mode=supervisor.mode)
                 self.stats.add_tick(tick.lateness_ns, None if previous_woke is None else now - previous_woke)
                 previous_woke = now
                 seqno = tracked.sequence if tracked is not None else None

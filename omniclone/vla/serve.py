@@ -37,6 +37,7 @@ from omniclone.vla.executor import ChunkExecutor, ChunkRecord, ExecutorConfig
 from omniclone.vla.fk_bridge import FKBridge
 from omniclone.vla.inference import InferenceWorker
 from omniclone.vla.policy import ChunkPolicy, ObservationHistory, PolicyError, history_depth
+from omniclone.viz.live_view import LiveView
 
 logger = logging.getLogger(__name__)
 
@@ -75,7 +76,8 @@ class VLAServer:
     """Serves one `ChunkPolicy` on a connected robot back-end with a `Controller`."""
 
     def __init__(self, config: ServeConfig, policy: ChunkPolicy, backend: RobotBackend, controller: Controller, *,
-                 controller_name: str = "", status_stream: TextIO | None = sys.stderr, bridge: FKBridge | None = None) -> None:
+                 controller_name: str = "", status_stream: TextIO | None = sys.stderr, bridge: FKBridge | None = None,
+                 view: LiveView | None = None) -> None:
         cfg = config
         if policy.chunk_size < cfg.executor.chunk:
             raise PolicyError(f"{policy.description} predicts {policy.chunk_size} steps per chunk; --chunk {cfg.executor.chunk} needs at least that many")
@@ -86,6 +88,7 @@ class VLAServer:
         self.backend = backend
         self.controller = controller
         self.controller_name = controller_name or type(controller).__name__
+        self.view = view  # per-tick hook: the live view (`omniclone.viz`), opened and closed by the caller
         self.status_stream = status_stream
         self.dt = 1.0 / cfg.rate_hz
         self.space = ActionSpace(policy.action_names)
@@ -200,6 +203,10 @@ class VLAServer:
                 timing.late_ms.append(tick.lateness_ns / 1e6)
                 missed = done_ns > tick.deadline_ns + period_ns
                 timing.deadline_misses += missed
+                if self.view is not None:
+                    lat = executor.stats.latency_s
+                    self.view.log_tick(k, state, window[0], {"tick_work": work_ms, "wake_late": tick.lateness_ns / 1e6,
+                                                             "inference": lat[-1] * 1e3 if lat else None}, mode=executor.mode)
                 if self._log is not None and cfg.log_ticks:
                     active = executor.active
                     rec = {"type": "tick", "k": k, "late_us": round(tick.lateness_ns / 1e3, 1), "work_us": round(work_ms * 1e3, 1),

@@ -1,0 +1,48 @@
+"""The `--view` options `teleop serve` and `vla-serve` share: rerun's web viewer on loopback, a saved .rrd."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from omniclone.commands._args import output_file, positive_float
+
+
+def add_view_arguments(parser: argparse.ArgumentParser) -> None:
+    from omniclone.viz.viewer import DEFAULT_GRPC_PORT, DEFAULT_WEB_PORT
+
+    view = parser.add_argument_group("live view (rerun)")
+    view.add_argument("--view", action="store_true",
+                      help="serve rerun's web viewer on loopback and print its URL: the robot and the reference as 3-D body "
+                           "poses, the latency stages and the tracking error, live")
+    view.add_argument("--view-port", type=int, default=DEFAULT_WEB_PORT, metavar="PORT", help=f"web viewer HTTP port (default {DEFAULT_WEB_PORT})")
+    view.add_argument("--view-grpc-port", type=int, default=DEFAULT_GRPC_PORT, metavar="PORT",
+                      help=f"port the viewer's data is served on (default {DEFAULT_GRPC_PORT})")
+    view.add_argument("--view-rate", type=positive_float, default=15.0, metavar="HZ", help="3-D poses per second in the view (default 15)")
+    view.add_argument("--view-save", type=output_file, metavar="FILE.rrd",
+                      help="also write the view to this file (open it later with `python -m rerun FILE.rrd`); works without --view")
+
+
+def open_view(args: argparse.Namespace, application: str):
+    """The live view the options ask for, opened (its URL printed), or None; CommandError when it cannot be served."""
+    if not (args.view or args.view_save):
+        return None
+    from omniclone.cli import CommandError
+    from omniclone.viz.live_view import LiveView, LiveViewConfig
+    from omniclone.viz.viewer import ViewerError
+
+    for name, port in (("--view-port", args.view_port), ("--view-grpc-port", args.view_grpc_port)):
+        if not 1 <= port <= 65535:
+            raise CommandError(f"{name} must be a port number 1..65535, got {port}")
+    view = LiveView(LiveViewConfig(application=application, serve=args.view, web_port=args.view_port, grpc_port=args.view_grpc_port,
+                                   save_path=Path(args.view_save) if args.view_save else None, pose_hz=args.view_rate))
+    try:
+        url = view.open()
+    except ViewerError as exc:
+        raise CommandError(str(exc)) from None
+    if url:
+        print(f"live view: {url}", flush=True)
+    if args.view_save:
+        print(f"live view saved to {args.view_save}", flush=True)
+    return view
