@@ -3,8 +3,9 @@
 #   scripts/bootstrap.sh [--extra test]
 # Finds Python 3.12, installs uv if it is missing (into .tools/), syncs .venv exactly to the lock
 # file, installs the OSMesa library MuJoCo renders with on a machine without a GPU, FFmpeg's shared
-# libraries (torchcodec, LeRobot's video decoder, loads FFmpeg 4 to 8), and the CMU motion capture
-# `omniclone demo` retargets (Debian's assimp-testmodels).
+# libraries (torchcodec, LeRobot's video decoder, loads FFmpeg 4 to 8), the CMU motion capture
+# `omniclone demo` retargets (Debian's assimp-testmodels) and, with the test extra, Chromium (the
+# browser test of the live view opens rerun's web viewer in it headless).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -108,6 +109,19 @@ ensure_demo_bvh() {
   fi
 }
 
+ensure_chromium() {
+  # tests/viz/test_browser.py screenshots rerun's web viewer in headless Chromium (it skips without one)
+  local c
+  for c in chromium chromium-browser google-chrome; do command -v "$c" >/dev/null 2>&1 && return; done
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "bootstrap: installing chromium (the live view's browser test)" >&2
+    apt-get install -y -q chromium >/dev/null 2>&1 || { apt-get update -q >/dev/null 2>&1 && apt-get install -y -q chromium >/dev/null; } \
+      || echo "bootstrap: warning: could not install chromium; the live view's browser test will skip" >&2
+  else
+    echo "bootstrap: note: chromium is missing; the live view's browser test skips without it (sudo apt-get install chromium)" >&2
+  fi
+}
+
 PY="$(find_python)"
 UV="$(find_uv)"
 # The stamp holds the lock's hash and the extras installed. Syncing is exact (it removes what the lock
@@ -134,3 +148,4 @@ fi
 ensure_osmesa
 ensure_ffmpeg
 ensure_demo_bvh
+case " $all " in *" test "*) ensure_chromium ;; esac

@@ -88,9 +88,10 @@ class LiveView:
         self._queue: collections.deque[_Tick] = collections.deque()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._kinematics: FrameKinematics | None = None  # built and used by the logging thread only
+        self._kinematics: FrameKinematics | None = None  # built by open(), then used by the logging thread only
         self._bones: np.ndarray | None = None
         self._last_mode: str | None = None
+        self._styled: set[str] = set()  # entities whose static colours and radii are out
         self.queued = 0
         self.dropped = 0  # ticks the loop offered while the queue was full
         self.logged_ticks = 0
@@ -115,6 +116,7 @@ class LiveView:
         rr.set_sinks(*sinks, recording=self.rec)
         rr.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True, recording=self.rec)
         rr.send_blueprint(self.blueprint(), recording=self.rec)
+        self._kin()  # the MuJoCo model now, not in the logging thread's first batch while the loop runs
         self._thread = threading.Thread(target=self._run, name="omniclone-live-view", daemon=True)
         self._thread.start()
         return self.url
@@ -197,11 +199,16 @@ class LiveView:
         idx = np.array([t.index for t in ticks], dtype=np.int64)
         times = np.array([t.time_s for t in ticks], dtype=np.float64)
 
+        time_columns: dict[tuple[int, ...], list] = {}  # entities logged on the same ticks share their time columns
+
         def columns(entity: str, rows: list[int], values: np.ndarray) -> None:
-            if rows:
+            if not rows:
+                return
+            key = tuple(rows)
+            if key not in time_columns:
                 sel = np.asarray(rows)
-                rr.send_columns(entity, indexes=[rr.TimeColumn("tick", sequence=idx[sel]), rr.TimeColumn("robot_time", duration=times[sel])],
-                                columns=rr.Scalars.columns(scalars=values), recording=rec)
+                time_columns[key] = [rr.TimeColumn("tick", sequence=idx[sel]), rr.TimeColumn("robot_time", duration=times[sel])]
+            rr.send_columns(entity, indexes=time_columns[key], columns=rr.Scalars.columns(scalars=values), recording=rec)
 
         # tracking error of every tick with a reference
         rows, body_err, joint_err = [], [], []
@@ -245,11 +252,15 @@ class LiveView:
         self.logged_poses += 1
 
     def _log_body(self, entity: str, body_pos: np.ndarray, color: tuple[int, int, int]) -> None:
-        """The 30 links as points and the MJCF's parent-child bones as segments, world frame."""
+        """The 30 links as points and the MJCF's parent-child bones as segments, world frame (style logged once, static)."""
         rr, rec = self._rr, self.rec
         self._kin()
-        rr.log(f"{entity}/bodies", rr.Points3D(body_pos, radii=BODY_RADIUS_M, colors=color), recording=rec)
-        rr.log(f"{entity}/bones", rr.LineStrips3D(body_pos[self._bones], radii=BONE_RADIUS_M, colors=color), recording=rec)
+        if entity not in self._styled:
+            rr.log(f"{entity}/bodies", rr.Points3D.from_fields(radii=BODY_RADIUS_M, colors=color), static=True, recording=rec)
+            rr.log(f"{entity}/bones", rr.LineStrips3D.from_fields(radii=BONE_RADIUS_M, colors=color), static=True, recording=rec)
+            self._styled.add(entity)
+        rr.log(f"{entity}/bodies", rr.Points3D.from_fields(positions=body_pos), recording=rec)
+        rr.log(f"{entity}/bones", rr.LineStrips3D.from_fields(strips=body_pos[self._bones]), recording=rec)
 
     # -- layout ---------------------------------------------------------------------------------------
 

@@ -61,3 +61,12 @@ def test_a_repeated_frame_is_solved_once_and_shared():
     out = O.complete_bodies([f] * 9)
     assert all(o is out[0] for o in out) and out[0] is not f and f.body_pos is None
     assert out[0].body_pos.shape == (30, 3) and out[0].body_quat.shape == (30, 4)
+
+
+def test_body_parents_are_the_kinematic_tree_pinocchio_reads():
+    from omniclone.embodiment.bodies import BODY_INDEX
+
+    parents = FrameKinematics().body_parents()
+    tree = [link.parent for link in g1_kinematics()._links]  # read from the Pinocchio model of the same MJCF
+    np.testing.assert_array_equal(parents, tree)
+    assert parents[BODY_INDEX["pelvis"]] == -1 and parents[BODY_INDEX["left_knee_link"]] == BODY_INDEX["left_hip_yaw_link"]
