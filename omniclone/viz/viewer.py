@@ -1,11 +1,16 @@
-"""rerun's web viewer and its data server on loopback, in a child process (`python -m rerun --serve-web`).
+"""rerun's web viewer and its data server on loopback, in a child process (rerun's CLI, `--serve-web`).
 
 The SDK's own `serve_grpc`/`serve_web_viewer` listen on every interface; the CLI's `--bind` keeps both
 ports on the address given (loopback by default), so nothing beyond this machine sees the robot.
+The CLI binary runs in a process group of its own and dies with the process that started it
+(`python -m rerun` would wrap it in a second process that a terminate leaves orphaned).
 """
 
 from __future__ import annotations
 
+import ctypes
+import os
+import signal
 import socket
 import subprocess
 import sys
@@ -49,9 +54,10 @@ class WebViewer:
         """Start the server and wait until both ports accept connections; returns `url`."""
         for name, port in (("--view-port", self.web_port), ("--view-grpc-port", self.grpc_port)):
             _check_free(self.host, port, name)
-        cmd = [sys.executable, "-m", "rerun", "--serve-web", "--bind", self.host, "--port", str(self.grpc_port),
+        cmd = [rerun_cli(), "--serve-web", "--bind", self.host, "--port", str(self.grpc_port),
                "--web-viewer-port", str(self.web_port), "--server-memory-limit", self.memory_limit, "--hide-welcome-screen"]
-        self._proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        self._proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                      start_new_session=True, preexec_fn=_die_with_parent)
         deadline = time.monotonic() + self.start_timeout_s
         while not (_accepts(self.host, self.web_port) and _accepts(self.host, self.grpc_port)):
             if self._proc.poll() is not None:
@@ -68,14 +74,37 @@ class WebViewer:
         proc, self._proc = self._proc, None
         if proc is None:
             return
-        proc.terminate()
+        _signal_group(proc, signal.SIGTERM)
         try:
             proc.wait(5)
         except subprocess.TimeoutExpired:
-            proc.kill()
+            _signal_group(proc, signal.SIGKILL)
             proc.wait()
         if proc.stderr is not None:
             proc.stderr.close()
+
+
+def rerun_cli() -> str:
+    """The rerun CLI binary shipped in the rerun-sdk wheel (what `python -m rerun` runs)."""
+    import rerun_cli as pkg
+
+    path = os.environ.get("RERUN_CLI_PATH") or os.path.join(os.path.dirname(pkg.__file__), "rerun")
+    if not os.path.exists(path):
+        raise ViewerError(f"rerun's CLI is missing at {path} (reinstall rerun-sdk)")
+    return path
+
+
+def _die_with_parent() -> None:
+    """In the child: SIGTERM when the thread that started it exits (Linux prctl PR_SET_PDEATHSIG)."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM, 0, 0, 0)
+
+
+def _signal_group(proc: subprocess.Popen, sig: int) -> None:
+    try:
+        os.killpg(proc.pid, sig)
+    except ProcessLookupError:
+        pass
 
 
 def _check_free(host: str, port: int, name: str) -> None:

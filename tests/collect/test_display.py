@@ -6,7 +6,6 @@ from __future__ import annotations
 import signal
 import socket
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -15,9 +14,8 @@ import pytest
 from omniclone import rotations as rot
 from omniclone.collect.display import blueprint, group_entities, tracking_error
 from omniclone.collect.layout import GROUPS, STATE_DIM, STATE_NAMES, default_command
+from omniclone.viz.viewer import rerun_cli
 from tests.collect.conftest import lerobot_record
-
-pytest.importorskip("rerun")
 
 
 def test_tracking_error_is_the_rms_per_group_and_the_waist_angle():
@@ -66,7 +64,7 @@ def test_lerobot_record_display_data_logs_the_group_views_and_the_tracking_error
     from tests.viz.rrd import column, rows, view_names_and_contents
 
     port, rrd = _free_port(), tmp_path / "display.rrd"
-    server = subprocess.Popen([sys.executable, "-m", "rerun", "--save", str(rrd), "--bind", "127.0.0.1", "--port", str(port)],
+    server = subprocess.Popen([rerun_cli(), "--save", str(rrd), "--bind", "127.0.0.1", "--port", str(port)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         _wait_listening(port, server)

@@ -13,7 +13,6 @@ from omniclone.motion.frame import ReferenceFrame
 from omniclone.viz.live_view import LiveView, LiveViewConfig
 from tests.viz.rrd import column, rows
 
-pytest.importorskip("rerun")
 
 Z3, Z29 = np.zeros(3), np.zeros(29)
 UPRIGHT = np.array([1.0, 0.0, 0.0, 0.0])

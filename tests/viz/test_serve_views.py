@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import socket
 
 import numpy as np
@@ -9,8 +10,6 @@ import pytest
 
 from omniclone.cli import main
 from tests.viz.rrd import column, rows
-
-pytest.importorskip("rerun")
 
 
 @pytest.mark.parametrize("command", [["teleop", "serve"], ["vla-serve"]])
@@ -39,6 +38,32 @@ def test_a_view_port_in_use_is_one_line_and_exit_2(tmp_path, capsys):
         main(["vla-serve", "--policy", "x", "--view-save", str(tmp_path / "no" / "v.rrd")])
     assert exc.value.code == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_the_web_viewer_listens_on_loopback_only_and_is_gone_after_close():
+    from omniclone.viz.viewer import WebViewer
+
+    ports = []
+    for _ in range(2):
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            ports.append(s.getsockname()[1])
+    viewer = WebViewer(web_port=ports[0], grpc_port=ports[1])
+    url = viewer.start()
+    pid = viewer._proc.pid
+    try:
+        assert url == f"http://127.0.0.1:{ports[0]}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{ports[1]}%2Fproxy"
+        listening = open("/proc/net/tcp").read().split("\n")[1:]
+        local = {line.split()[1] for line in listening if line.split() and line.split()[3] == "0A"}  # state LISTEN
+        for port in ports:
+            assert f"0100007F:{port:04X}" in local and f"00000000:{port:04X}" not in local  # 127.0.0.1, not 0.0.0.0
+    finally:
+        viewer.close()
+    with pytest.raises(ProcessLookupError):
+        os.kill(pid, 0)
+    for port in ports:  # both ports free again
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", port))
 
 
 @pytest.mark.slow
