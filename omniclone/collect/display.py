@@ -51,14 +51,15 @@ def group_entities(group: str) -> tuple[list[str], list[str]]:
 
 
 def blueprint(with_camera: bool):
-    """Head camera and tracking error on the left; one plot per joint group (state and command together) on the right."""
+    """Head camera and tracking error on the left; one plot per joint group (state and command together) on the right;
+    side panels collapsed (the viewer's buttons at the top right bring them back)."""
     import rerun.blueprint as rrb
 
     left = [rrb.TimeSeriesView(origin=TRACKING_ERROR_ENTITY, name="tracking error per group")]
     if with_camera:
         left.insert(0, rrb.Spatial2DView(origin=OBS_PREFIX + CAMERA_KEY, name="head camera"))
     groups = [rrb.TimeSeriesView(name=f"{g}: state vs command", contents=sum(group_entities(g), [])) for g in GROUPS]
-    return rrb.Blueprint(rrb.Horizontal(rrb.Vertical(*left), rrb.Grid(*groups), column_shares=[2, 3]))
+    return rrb.Blueprint(rrb.Horizontal(rrb.Vertical(*left), rrb.Grid(*groups), column_shares=[2, 3]), collapse_panels=True)
 
 
 class RecordView:
