@@ -45,3 +45,12 @@ def open_view(args: argparse.Namespace, application: str):
     if args.view_save:
         print(f"live view saved to {args.view_save}", flush=True)
     return view
+
+
+def close_view(view) -> None:
+    """Close the live view (its last ticks logged, the viewer stopped) and say what it showed."""
+    if view is None:
+        return
+    view.close()
+    s = view.stats()
+    print(f"live view: {s['logged_ticks']} ticks and {s['logged_poses']} 3-D poses logged, {s['dropped']} ticks dropped", flush=True)

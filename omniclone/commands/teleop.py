@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from omniclone.commands._view import add_view_arguments, open_view
+from omniclone.commands._view import add_view_arguments, close_view, open_view
 
 DEFAULT_ENDPOINT = "127.0.0.1:9870"
 
@@ -196,8 +196,7 @@ def _serve(args: argparse.Namespace) -> int:
         report = server.report()
     finally:
         robot.close()
-        if server.view is not None:
-            server.view.close()
+        close_view(server.view)
     if args.realtime:
         print(f"priority: loop {report['priority']}, receiver {report['receiver_priority']}")
     rx = report["receiver"]

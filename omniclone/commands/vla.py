@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from omniclone.commands._view import add_view_arguments, open_view
+from omniclone.commands._view import add_view_arguments, close_view, open_view
 from omniclone.vla.environment import PARENT_ENV, TOKEN_ENV
 from omniclone.vla.groot_wires import AUTO, WIRE_MNP, WIRE_NPY, WIRES
 
@@ -196,8 +196,7 @@ def _serve(args: argparse.Namespace) -> int:
         except PolicyError as exc:
             raise CommandError(str(exc)) from None
     finally:
-        if view is not None:
-            view.close()
+        close_view(view)
         backend.disconnect()
         policy.close()
     print(json.dumps({k: report[k] for k in ("ticks", "deadline_misses", "skipped_deadlines", "chunks_received", "chunks_executed",

@@ -82,12 +82,19 @@ def test_vla_serve_command_drives_the_sim_from_a_gr00t_server(tmp_path, capsys):
     from omniclone.cli import main
     from omniclone.vla.groot_server import ChunkPolicyService, GR00TPolicyServer
 
-    log = tmp_path / "remote.jsonl"
+    from tests.viz.rrd import rows
+
+    log, view = tmp_path / "remote.jsonl", tmp_path / "view.rrd"
     with GR00TPolicyServer(ChunkPolicyService(RampPolicy(sleep_s=0.01, needs_image=True))).start() as server:
         code = main(["vla-serve", "--policy", server.url, "--camera", "synthetic", "--duration", "2", "--task", "wave",
-                     "--controller", "joint_replay", "--log", str(log), "--quiet"])
+                     "--controller", "joint_replay", "--log", str(log), "--quiet", "--view-save", str(view)])
     assert code == 0
-    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    out = capsys.readouterr().out.strip().splitlines()
+    summary = json.loads(out[-1])
+    # --view-save: every tick's latency stages and both bodies in the recording, as the closing line says
+    logged = rows(view)
+    assert f"live view: {logged['/latency/tick_work']} ticks and {logged['/world/robot/bodies']} 3-D poses logged, 0 ticks dropped" in out
+    assert logged["/latency/tick_work"] == summary["ticks"] and logged["/world/reference/bodies"] >= 5
     assert summary["chunks_executed"] >= 5 and summary["inference_errors"] == 0 and summary["chunks_invalid"] == 0
     start = json.loads(log.read_text().splitlines()[0])
     assert start["policy"] == f"GR00T policy server {server.url}" and start["task"] == "wave"
