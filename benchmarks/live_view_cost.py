@@ -26,7 +26,7 @@ from omniclone.teleop.rate import FixedRateClock  # noqa: E402
 from omniclone.viz.live_view import LiveView, LiveViewConfig  # noqa: E402
 
 SECONDS = 8.0
-GOAL_P99_US = 200.0  # log_tick must stay a small part of a 20 ms tick
+GOAL_P99_US = 200.0  # issue 16's live view: logging must not slow the 50 Hz loop (1 % of a 20 ms tick)
 
 
 def _free_port() -> int:
@@ -90,7 +90,8 @@ def main() -> None:
         "",
         f"Goal log_tick p99 <= {GOAL_P99_US:g} us: {verdict(worst, GOAL_P99_US, higher_is_better=False)} (worst {worst:.1f} us). "
         "log_tick copies the tick's arrays into a bounded queue; rerun's encoding runs on the logging thread, which "
-        "shares the interpreter (GIL) with the loop.",
+        "shares the interpreter (GIL) with the loop. The three runs are sequential on a shared machine: the lateness "
+        "column moves with the other load more than with the view.",
     ])
     write_section("live_view_cost", "Live view: cost to the 50 Hz loop (teleop serve / vla-serve --view)", body)
 
