@@ -12,6 +12,7 @@ import os
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import socket  # noqa: E402
+import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -67,6 +68,7 @@ def run(view: LiveView | None) -> dict:
 
 
 def main() -> None:
+    sys.setswitchinterval(0.0005)  # as teleop serve and vla-serve do while serving: the GIL changes hands within 0.5 ms
     tmp = Path(tempfile.mkdtemp())
     base = run(None)
     saved = run(LiveView(LiveViewConfig(serve=False, save_path=tmp / "a.rrd")).__enter__())

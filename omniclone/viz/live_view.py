@@ -6,9 +6,10 @@ drains the queue every 1/`pose_hz` s: the scalars of every tick go out in one `s
 entity, the body poses of the newest tick only (3-D at `pose_hz`). Body poses come from the state or
 frame when they carry them, else from the MJCF's kinematics (`FrameKinematics`).
 
-Entities: `world/robot/{bodies,bones}`, `world/reference/{bodies,bones}` (3-D),
-`latency/<stage>` (ms), `tracking_error/{body_position_m,joint_rms_rad}`, `mode` (text);
-timelines `tick` (sequence) and `robot_time` (the state's clock).
+Entities: `world/robot/{bodies,bones}`, `world/reference/{bodies,bones}` (3-D); `latency` (ms, one
+series per stage, named as the loop's dict names them, NaN on a tick that lacks a stage), `tracking_error`
+(series `body_position_m`, `joint_rms_rad`), `mode` (text); timelines `tick` (sequence) and
+`robot_time` (the state's clock). Two `send_columns` per batch carry every scalar.
 """
 
 from __future__ import annotations
@@ -36,6 +37,9 @@ ROBOT_COLOR: tuple[int, int, int] = (255, 120, 0)  # orange
 REFERENCE_COLOR: tuple[int, int, int] = (40, 140, 255)  # blue
 BODY_RADIUS_M: float = 0.03
 BONE_RADIUS_M: float = 0.012
+LATENCY: str = "latency"  # entity of the latency stages (ms), one series per stage
+TRACKING_ERROR: str = "tracking_error"
+TRACKING_ERROR_SERIES: tuple[str, str] = ("body_position_m", "joint_rms_rad")  # tracked bodies' mean error; joints' RMS
 EYE_POSITION_M: tuple[float, float, float] = (1.7, -1.7, 1.2)  # the 3-D view's eye at start (world frame; it can be moved)
 EYE_TARGET_M: tuple[float, float, float] = (0.0, 0.0, 0.6)
 
@@ -74,6 +78,10 @@ def _pose(x: RobotState | ReferenceFrame) -> tuple[np.ndarray, np.ndarray, np.nd
             np.array(x.joint_pos, dtype=np.float64), body)
 
 
+def _finite(value: float | None) -> float:
+    return float(value) if value is not None and math.isfinite(value) else math.nan
+
+
 class LiveView:
     """Per-tick logging of a 50 Hz loop to rerun (served on loopback and/or saved), off the loop's thread."""
 
@@ -91,7 +99,8 @@ class LiveView:
         self._kinematics: FrameKinematics | None = None  # built by open(), then used by the logging thread only
         self._bones: np.ndarray | None = None
         self._last_mode: str | None = None
-        self._styled: set[str] = set()  # entities whose static colours and radii are out
+        self._styled: set[str] = set()  # entities whose static colours, radii or series names are out
+        self._stages: tuple[str, ...] | None = None  # the latency series, in order
         self.queued = 0
         self.dropped = 0  # ticks the loop offered while the queue was full
         self.logged_ticks = 0
@@ -210,8 +219,8 @@ class LiveView:
                 time_columns[key] = [rr.TimeColumn("tick", sequence=idx[sel]), rr.TimeColumn("robot_time", duration=times[sel])]
             rr.send_columns(entity, indexes=time_columns[key], columns=rr.Scalars.columns(scalars=values), recording=rec)
 
-        # tracking error of every tick with a reference
-        rows, body_err, joint_err = [], [], []
+        # tracking error of every tick with a reference: one entity, two series
+        rows, errors = [], []
         robot_bodies = {}
         for i, t in enumerate(ticks):
             if t.reference is None:
@@ -219,20 +228,23 @@ class LiveView:
             rb, fb = self._bodies(t.robot), self._bodies(t.reference)
             robot_bodies[i] = rb
             rows.append(i)
-            body_err.append(float(np.linalg.norm(rb[TRACKED_BODY_INDICES] - fb[TRACKED_BODY_INDICES], axis=1).mean()))
-            joint_err.append(float(np.sqrt(np.mean((t.robot[2] - t.reference[2]) ** 2))))
-        columns("tracking_error/body_position_m", rows, np.asarray(body_err))
-        columns("tracking_error/joint_rms_rad", rows, np.asarray(joint_err))
-        # latency stages: each its own series (a stage is absent from ticks that had no fresh frame)
-        stages: dict[str, tuple[list[int], list[float]]] = {}
+            errors.append((float(np.linalg.norm(rb[TRACKED_BODY_INDICES] - fb[TRACKED_BODY_INDICES], axis=1).mean()),
+                           float(np.sqrt(np.mean((t.robot[2] - t.reference[2]) ** 2)))))
+        if rows and TRACKING_ERROR not in self._styled:
+            rr.log(TRACKING_ERROR, rr.SeriesLines(names=list(TRACKING_ERROR_SERIES)), static=True, recording=rec)
+            self._styled.add(TRACKING_ERROR)
+        columns(TRACKING_ERROR, rows, np.asarray(errors))
+        # latency stages: one entity, one series per stage (named by the first tick that has any); NaN where absent
+        rows, values = [], []
         for i, t in enumerate(ticks):
-            for name, value in (t.latency_ms or {}).items():
-                if value is not None and math.isfinite(value):
-                    r, v = stages.setdefault(name, ([], []))
-                    r.append(i)
-                    v.append(float(value))
-        for name, (r, v) in stages.items():
-            columns(f"latency/{name}", r, np.asarray(v))
+            if t.latency_ms is None:
+                continue
+            if self._stages is None:
+                self._stages = tuple(t.latency_ms)
+                rr.log(LATENCY, rr.SeriesLines(names=list(self._stages)), static=True, recording=rec)
+            rows.append(i)
+            values.append([_finite(t.latency_ms.get(name)) for name in self._stages])
+        columns(LATENCY, rows, np.asarray(values))
         # the mode when it changes
         last = ticks[-1]
         for t in ticks:
@@ -273,8 +285,8 @@ class LiveView:
                 rrb.Spatial3DView(origin="world", name="robot (orange) and reference (blue)",
                                   eye_controls=rrb.EyeControls3D(position=EYE_POSITION_M, look_target=EYE_TARGET_M)),
                 rrb.Vertical(
-                    rrb.TimeSeriesView(origin="latency", name="latency stages (ms)"),
-                    rrb.TimeSeriesView(origin="tracking_error", name="tracking error"),
+                    rrb.TimeSeriesView(origin=LATENCY, name="latency stages (ms)"),
+                    rrb.TimeSeriesView(origin=TRACKING_ERROR, name="tracking error (m, rad)"),
                     rrb.TextLogView(origin="mode", name="mode"),
                     row_shares=[3, 3, 1],
                 ),

@@ -58,3 +58,20 @@ def view_names_and_contents(path: Path) -> list[dict[str, list[str]]]:
                 contents[view] = batch.column(cols.index("ViewContents:query")).to_pylist()[-1]
         out.append({(n[0] if isinstance(n, list) else n): contents.get(v, []) for v, n in names.items() if n})
     return out
+
+
+def series_names(path: Path, entity: str) -> list[str]:
+    """The static series names (`SeriesLines:names`) of an entity."""
+    for chunk in _reader(path).stream():
+        if chunk.entity_path == entity and chunk.is_static:
+            batch = chunk.to_record_batch()
+            if "SeriesLines:names" in batch.schema.names:
+                return list(batch.column(batch.schema.names.index("SeriesLines:names")).to_pylist()[-1])
+    return []
+
+
+def series(path: Path, entity: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """(ticks, series name -> values) of a multi-series scalar entity."""
+    ticks, values = column(path, entity, "Scalars:scalars")
+    arr = np.asarray(values, dtype=np.float64).reshape(len(ticks), -1)
+    return ticks, {name: arr[:, i] for i, name in enumerate(series_names(path, entity))}

@@ -20,9 +20,10 @@ import numpy as np
 import pytest
 
 from omniclone.motion import save_motion
+from omniclone.teleop.latency import DERIVED, STAGES
 from tests.helpers import interruptible, swaying_clip
 from tests.viz.chromium import find_chromium, screenshot_when
-from tests.viz.rrd import column, rows
+from tests.viz.rrd import rows, series
 
 pytestmark = pytest.mark.slow  # Chromium renders rerun's viewer in software: 30-60 s on two busy cores
 
@@ -103,9 +104,11 @@ def test_headless_chromium_shows_the_served_live_view_with_data(tmp_path):
     timed = [r for r in records if r["type"] == "tick" and "us" in r]
     ticks = [r for r in records if r["type"] == "tick"]
     got = rows(rrd)
-    assert len(timed) > 100 and got["/latency/end_to_end"] == len(timed)
-    assert got["/tracking_error/joint_rms_rad"] == len(ticks)
-    idx, e2e = column(rrd, "/latency/end_to_end", "Scalars:scalars")
+    assert len(timed) > 100 and got["/latency"] == len(timed)
+    assert got["/tracking_error"] == len(ticks)
+    idx, latency = series(rrd, "/latency")
+    assert list(latency) == list(STAGES + DERIVED)
     np.testing.assert_array_equal(idx, [r["k"] for r in timed])
-    np.testing.assert_allclose(np.ravel(e2e), [r["us"]["end_to_end"] / 1e3 for r in timed], atol=1e-4)  # ms; the log rounds to 0.1 us
+    for stage in ("network", "buffer", "end_to_end"):  # ms; the log rounds to 0.1 us
+        np.testing.assert_allclose(latency[stage], [r["us"][stage] / 1e3 for r in timed], atol=1e-4)
     assert got["/world/robot/bodies"] >= 20  # 3-D poses at up to 15 Hz

@@ -11,7 +11,7 @@ from omniclone.embodiment.frame_kinematics import FrameKinematics
 from omniclone.embodiment.state import RobotState
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.viz.live_view import LiveView, LiveViewConfig
-from tests.viz.rrd import column, rows
+from tests.viz.rrd import column, rows, series
 
 
 Z3, Z29 = np.zeros(3), np.zeros(29)
@@ -44,8 +44,7 @@ def test_every_tick_reaches_the_recording_with_its_tracking_error_and_latency(tm
     stats = view.stats()
     assert stats["queued"] == stats["logged_ticks"] == 300 and stats["dropped"] == 0
     got = rows(path)
-    assert got["/tracking_error/body_position_m"] == got["/tracking_error/joint_rms_rad"] == 300
-    assert got["/latency/policy"] == got["/latency/network"] == 150
+    assert got["/tracking_error"] == 300 and got["/latency"] == 150
     assert got["/mode"] == 2  # logged on change only
     # 3-D: one pose per batch, 30 links and 29 bones (the MJCF tree) each
     assert got["/world/robot/bodies"] == got["/world/reference/bodies"] == stats["logged_poses"] >= 1
@@ -53,18 +52,19 @@ def test_every_tick_reaches_the_recording_with_its_tracking_error_and_latency(tm
     assert all(len(p) == NUM_BODIES for p in pts)
     _, bones = column(path, "/world/reference/bones", "LineStrips3D:strips")
     assert all(len(b) == NUM_BODIES - 1 and all(len(seg) == 2 for seg in b) for b in bones)
-    ticks, body_err = column(path, "/tracking_error/body_position_m", "Scalars:scalars")
-    _, joint_err = column(path, "/tracking_error/joint_rms_rad", "Scalars:scalars")
-    body_err, joint_err = np.ravel(body_err), np.ravel(joint_err)
+    ticks, err = series(path, "/tracking_error")
+    body_err, joint_err = err["body_position_m"], err["joint_rms_rad"]
     np.testing.assert_array_equal(ticks, np.arange(300))
     np.testing.assert_allclose(body_err[:100], 0.0, atol=1e-9)
     np.testing.assert_allclose(body_err[100:200], 0.1, atol=1e-9)
     np.testing.assert_allclose(joint_err[:200], 0.0, atol=1e-12)
     np.testing.assert_allclose(joint_err[200:], 0.05, atol=1e-12)
     assert body_err[200:].min() > 0.0  # bent joints move the links
-    lat_ticks, network = column(path, "/latency/network", "Scalars:scalars")
+    lat_ticks, latency = series(path, "/latency")
+    assert list(latency) == ["policy", "network"]  # the loop's names, in its order
     np.testing.assert_array_equal(lat_ticks, np.arange(0, 300, 2))
-    np.testing.assert_allclose(np.ravel(network), 0.25 + lat_ticks / 1000)
+    np.testing.assert_allclose(latency["network"], 0.25 + lat_ticks / 1000)
+    np.testing.assert_allclose(latency["policy"], 1.5)
 
 
 def test_a_full_queue_drops_ticks_and_counts_them(tmp_path):
@@ -75,7 +75,7 @@ def test_a_full_queue_drops_ticks_and_counts_them(tmp_path):
         view.log_tick(k, state, None)
     view.close()
     assert (view.queued, view.dropped, view.logged_ticks) == (10, 40, 10)
-    assert rows(tmp_path / "v.rrd")["/world/robot/bodies"] == 1 and "/tracking_error/body_position_m" not in rows(tmp_path / "v.rrd")
+    assert rows(tmp_path / "v.rrd")["/world/robot/bodies"] == 1 and "/tracking_error" not in rows(tmp_path / "v.rrd")
 
 
 def test_the_view_must_be_served_or_saved():

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from omniclone.cli import main
-from tests.viz.rrd import column, rows
+from tests.viz.rrd import rows, series
 
 
 @pytest.mark.parametrize("command", [["teleop", "serve"], ["vla-serve"]])
@@ -88,12 +88,14 @@ def test_vla_serve_logs_robot_reference_and_latency_every_tick(tmp_path):
         view.close()
         backend.disconnect()
     got = rows(path)
-    assert view.dropped == 0 and got["/latency/tick_work"] == got["/latency/wake_late"] == report["ticks"] >= 60
-    assert 0 < got["/latency/inference"] <= report["ticks"]  # from the first received chunk on
-    assert got["/tracking_error/joint_rms_rad"] == report["ticks"]
+    assert view.dropped == 0 and got["/latency"] == got["/tracking_error"] == report["ticks"] >= 60
     assert got["/world/reference/bodies"] == got["/world/robot/bodies"] >= 5
     # the inference latency shown is the executor's own figure of each chunk (ms), at least the policy's 20 ms sleep
-    _, inference = column(path, "/latency/inference", "Scalars:scalars")
-    shown = set(np.round(np.ravel(inference), 9))
+    _, latency = series(path, "/latency")
+    assert list(latency) == ["tick_work", "wake_late", "inference"]
+    assert np.isnan(latency["inference"][0]) and np.isfinite(latency["inference"][-1])  # NaN until the first chunk arrived
+    assert np.all(latency["tick_work"] > 0) and np.all(np.isfinite(latency["wake_late"]))
+    inference = latency["inference"][np.isfinite(latency["inference"])]
+    shown = set(np.round(inference, 9))
     assert shown <= set(np.round(1e3 * np.asarray(server.executor.stats.latency_s), 9)) and min(shown) >= 20.0
     assert len(shown) >= 0.5 * report["chunks_received"]

@@ -93,8 +93,8 @@ def test_vla_serve_command_drives_the_sim_from_a_gr00t_server(tmp_path, capsys):
     summary = json.loads(out[-1])
     # --view-save: every tick's latency stages and both bodies in the recording, as the closing line says
     logged = rows(view)
-    assert f"live view: {logged['/latency/tick_work']} ticks and {logged['/world/robot/bodies']} 3-D poses logged, 0 ticks dropped" in out
-    assert logged["/latency/tick_work"] == summary["ticks"] and logged["/world/reference/bodies"] >= 5
+    assert f"live view: {logged['/latency']} ticks and {logged['/world/robot/bodies']} 3-D poses logged, 0 ticks dropped" in out
+    assert logged["/latency"] == summary["ticks"] and logged["/world/reference/bodies"] >= 5
     assert summary["chunks_executed"] >= 5 and summary["inference_errors"] == 0 and summary["chunks_invalid"] == 0
     start = json.loads(log.read_text().splitlines()[0])
     assert start["policy"] == f"GR00T policy server {server.url}" and start["task"] == "wave"
