@@ -23,7 +23,7 @@ from _report import verdict, write_section  # noqa: E402
 from omniclone.embodiment import DEFAULT_JOINT_POS  # noqa: E402
 from omniclone.motion.frame import ReferenceFrame  # noqa: E402
 from omniclone.sim.g1sim import G1Sim, G1SimConfig  # noqa: E402
-from omniclone.teleop.rate import FixedRateClock  # noqa: E402
+from omniclone.teleop.rate import FixedRateClock, current_scheduling, restore_scheduling, set_realtime_priority  # noqa: E402
 from omniclone.viz.live_view import LiveView, LiveViewConfig  # noqa: E402
 
 SECONDS = 8.0
@@ -36,7 +36,19 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def run(view: LiveView | None) -> dict:
+def run(view: LiveView | None, realtime: bool) -> dict:
+    """The loop on this thread, under SCHED_FIFO when `realtime` (as `teleop serve --realtime` and `vla-serve` run
+    it); the view, opened before, keeps its logging thread at normal priority like the servers' views."""
+    saved = current_scheduling()
+    if realtime:
+        set_realtime_priority(50)
+    try:
+        return _run(view)
+    finally:
+        restore_scheduling(saved)
+
+
+def _run(view: LiveView | None) -> dict:
     sim = G1Sim(G1SimConfig())
     sim.reset(None)
     z3, z29 = np.zeros(3), np.zeros(29)
@@ -70,30 +82,41 @@ def run(view: LiveView | None) -> dict:
 def main() -> None:
     sys.setswitchinterval(0.0005)  # as teleop serve and vla-serve do while serving: the GIL changes hands within 0.5 ms
     tmp = Path(tempfile.mkdtemp())
-    base = run(None)
-    saved = run(LiveView(LiveViewConfig(serve=False, save_path=tmp / "a.rrd")).__enter__())
-    served = run(LiveView(LiveViewConfig(serve=True, web_port=_free_port(), grpc_port=_free_port(), save_path=tmp / "b.rrd")).__enter__())
-    rows = []
-    for name, r in (("saved to .rrd", saved), ("served on loopback + saved", served)):
-        print(f"{name}: log_tick p50 {r['p50']:.1f} us, p99 {r['p99']:.1f} us, max {r['max']:.0f} us; logging thread batch p50 "
-              f"{r['batch_p50']:.1f} ms (max {r['batch_max']:.1f}), {100 * r['share']:.1f} % of a core; {r['poses']} poses; "
-              f"dropped {r['dropped']}; loop lateness p99 {r['late_p99_ms']:.2f} ms (without view {base['late_p99_ms']:.2f})")
-        rows.append(f"| {name} | {r['p50']:.1f} | {r['p99']:.1f} | {r['max']:.0f} | {r['batch_p50']:.1f} / {r['batch_max']:.1f} | "
-                    f"{100 * r['share']:.1f} % | {r['poses'] / SECONDS:.1f} | {r['dropped']} | {r['late_p99_ms']:.2f} |")
-    worst = max(saved["p99"], served["p99"])
+    probe = current_scheduling()
+    can_rt = set_realtime_priority(50).startswith("SCHED_FIFO")
+    restore_scheduling(probe)
+    rows, worst = [], 0.0
+    for realtime in (False, True) if can_rt else (False,):
+        prio = "SCHED_FIFO 50" if realtime else "normal"
+        base = run(None, realtime)
+        view_prio = 48 if realtime else 0  # as the CLIs set it: two below the loop's
+        saved = run(LiveView(LiveViewConfig(serve=False, save_path=tmp / "a.rrd", thread_priority=view_prio)).__enter__(), realtime)
+        served = run(LiveView(LiveViewConfig(serve=True, web_port=_free_port(), grpc_port=_free_port(), save_path=tmp / "b.rrd",
+                                             thread_priority=view_prio)).__enter__(), realtime)
+        for name, r in (("saved to .rrd", saved), ("served on loopback + saved", served)):
+            print(f"{prio}, {name}: log_tick p50 {r['p50']:.1f} us, p99 {r['p99']:.1f} us, max {r['max']:.0f} us; logging thread batch "
+                  f"p50 {r['batch_p50']:.1f} ms (max {r['batch_max']:.1f}), {100 * r['share']:.1f} % of a core; {r['poses']} poses; "
+                  f"dropped {r['dropped']}; loop lateness p99 {r['late_p99_ms']:.2f} ms (without view {base['late_p99_ms']:.2f})")
+            rows.append(f"| {prio} | {name} | {r['p50']:.1f} | {r['p99']:.1f} | {r['max']:.0f} | {r['batch_p50']:.1f} / {r['batch_max']:.1f} | "
+                        f"{100 * r['share']:.1f} % | {r['poses'] / SECONDS:.1f} | {r['dropped']} | {r['late_p99_ms']:.2f} |")
+            worst = max(worst, r["p99"]) if realtime or not can_rt else worst
+        rows.append(f"| {prio} | none | | | | | | | | {base['late_p99_ms']:.2f} |")
     body = "\n".join([
         f"{SECONDS:g} s of a 50 Hz loop stepping the simulated G1, the view fed every tick (state with body poses, a reference "
-        "without: the logging thread runs its FK), default 15 Hz 3-D poses.",
+        "without: the logging thread runs its FK), default 15 Hz 3-D poses; the loop at normal priority, then under "
+        "SCHED_FIFO as the servers run it where permitted, the view's logging thread then two priorities below the loop "
+        "(as `--view` sets it beside `teleop serve --realtime` and `vla-serve`).",
         "",
-        "| view | log_tick p50 (us) | p99 (us) | max (us) | logging thread batch p50 / max (ms) | its share of a core | 3-D poses/s | ticks dropped | loop lateness p99 (ms) |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| loop priority | view | log_tick p50 (us) | p99 (us) | max (us) | logging thread batch p50 / max (ms) | its share of a core | 3-D poses/s | ticks dropped | loop lateness p99 (ms) |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
         *rows,
-        f"| none | | | | | | | | {base['late_p99_ms']:.2f} |",
         "",
-        f"Goal log_tick p99 <= {GOAL_P99_US:g} us: {verdict(worst, GOAL_P99_US, higher_is_better=False)} (worst {worst:.1f} us). "
-        "log_tick copies the tick's arrays into a bounded queue; rerun's encoding runs on the logging thread, which "
-        "shares the interpreter (GIL) with the loop. The three runs are sequential on a shared machine: the lateness "
-        "column moves with the other load more than with the view.",
+        f"Goal log_tick p99 <= {GOAL_P99_US:g} us{' under SCHED_FIFO' if can_rt else ''}: "
+        f"{verdict(worst, GOAL_P99_US, higher_is_better=False)} (worst {worst:.1f} us). "
+        "log_tick copies the tick's arrays into a bounded queue; rerun's encoding runs on the logging thread and the "
+        "viewer in its own process. At normal priority on a shared 2-core machine those compete with the loop for the "
+        "cores (its lateness and log_tick's tail grow with the load); under SCHED_FIFO the loop preempts them, and the "
+        "logging thread, real-time itself, is never stalled by other processes while it holds the GIL.",
     ])
     write_section("live_view_cost", "Live view: cost to the 50 Hz loop (teleop serve / vla-serve --view)", body)
 

@@ -23,8 +23,10 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
                       help="also write the view to this file (open it later with `python -m rerun FILE.rrd`); works without --view")
 
 
-def open_view(args: argparse.Namespace, application: str):
-    """The live view the options ask for, opened (its URL printed), or None; CommandError when it cannot be served."""
+def open_view(args: argparse.Namespace, application: str, loop_priority: int = 0):
+    """The live view the options ask for, opened (its URL printed), or None; CommandError when it cannot be served.
+
+    `loop_priority`: the loop's SCHED_FIFO priority (0: normal); the view's logging thread then runs two below it."""
     if not (args.view or args.view_save):
         return None
     from omniclone.cli import CommandError
@@ -35,7 +37,8 @@ def open_view(args: argparse.Namespace, application: str):
         if not 1 <= port <= 65535:
             raise CommandError(f"{name} must be a port number 1..65535, got {port}")
     view = LiveView(LiveViewConfig(application=application, serve=args.view, web_port=args.view_port, grpc_port=args.view_grpc_port,
-                                   save_path=Path(args.view_save) if args.view_save else None, pose_hz=args.view_rate))
+                                   save_path=Path(args.view_save) if args.view_save else None, pose_hz=args.view_rate,
+                                   thread_priority=max(loop_priority - 2, 1) if loop_priority > 0 else 0))
     try:
         url = view.open()
     except ViewerError as exc:

@@ -178,7 +178,7 @@ def _serve(args: argparse.Namespace) -> int:
         robot.close()
         raise CommandError(str(exc)) from None
     try:
-        server.view = open_view(args, "omniclone_teleop")
+        server.view = open_view(args, "omniclone_teleop", config.realtime_priority if args.realtime else 0)
     except CommandError:
         server.receiver.stop()
         robot.close()

@@ -184,7 +184,7 @@ def _serve(args: argparse.Namespace) -> int:
                                status_stream=None if args.quiet else sys.stderr)
         except (PolicyError, ValueError) as exc:
             raise CommandError(str(exc)) from None
-        server.view = view = open_view(args, "omniclone_vla")
+        server.view = view = open_view(args, "omniclone_vla", config.realtime_priority)
         print(
             f"serving {policy.description}: chunk {args.chunk}, exec {args.exec_steps}, blend {executor.blend}; "
             f"{len(policy.action_names)} action columns; robot {args.robot}, controller {controller_name}"

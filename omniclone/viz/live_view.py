@@ -54,6 +54,10 @@ class LiveViewConfig:
     save_path: Path | None = None  # also write everything to this .rrd
     pose_hz: float = 15.0  # 3-D poses (and the batches of scalars) this often
     max_queued_ticks: int = 250  # ticks waiting for the logging thread beyond this are dropped (5 s at 50 Hz)
+    # SCHED_FIFO priority of the logging thread (0: normal). Give a real-time loop's view one a little below the
+    # loop's: at normal priority, a logging thread that other processes preempt while it holds the GIL makes the
+    # loop wait for it (priority inversion); below the loop, the loop still preempts it for the CPU.
+    thread_priority: int = 0
 
     def __post_init__(self) -> None:
         if not self.pose_hz > 0:
@@ -106,6 +110,7 @@ class LiveView:
         self.logged_ticks = 0
         self.logged_poses = 0
         self.batch_ms: list[float] = []  # the logging thread's time per batch
+        self.priority = "normal priority"  # the logging thread's scheduling
 
     # -- lifecycle (the caller's thread, before and after the loop) -----------------------------------
 
@@ -174,6 +179,10 @@ class LiveView:
     # -- the logging thread ---------------------------------------------------------------------------
 
     def _run(self) -> None:
+        if self.config.thread_priority > 0:
+            from omniclone.teleop.rate import set_realtime_priority
+
+            self.priority = set_realtime_priority(self.config.thread_priority)
         period = 1.0 / self.config.pose_hz
         while True:
             stopping = self._stop.wait(period)
