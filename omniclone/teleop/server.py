@@ -34,6 +34,7 @@ from omniclone.teleop.phase import PhaseLock, PhaseLockConfig
 from omniclone.teleop.receiver import Receiver, ReceiverConfig
 from omniclone.teleop.stream_reference import StreamReference
 from omniclone.teleop.supervisor import ReferenceSupervisor, SupervisorConfig
+from omniclone.viz.live_view import LiveView
 
 
 @dataclass
@@ -100,6 +101,9 @@ class TeleopReference(StreamReference):
             srv.history.append(ServedTick(tick.index, tick.deadline_ns, now, supervisor.mode, seqno, fresh, supervisor.ramping, record.targets.joints.copy(), depth,
                                           None if record.action is None else np.array(record.action.joint_targets, float)))
         out = srv.out
+        if srv.view is not None and record.window is not None:
+            srv.view.log_tick(tick.index, record.state, record.window[0],
+                              None if self.stages is None else {k: v / 1e6 for k, v in self.stages.items()}, mode=supervisor.mode)
         if out.logging:
             rec = {"type": "tick", "k": tick.index, "late_us": round(tick.lateness_ns / 1e3, 1), "mode": supervisor.mode, "seq": seqno, "fresh": fresh, "depth": depth}
             if tick.missed:
@@ -130,9 +134,11 @@ class TeleopServer:
         kinematics: FrameKinematics | None = None,
         limits: TargetLimits | None = None,
         summary_stream: TextIO | None = sys.stderr,
+        view: LiveView | None = None,
     ) -> None:
         """`limits`: the target limits (default: those of the controller's actuation model)."""
         self.config = config
+        self.view = view  # per-tick hook: the live view (`omniclone.viz`), opened and closed by the caller
         self.controller = controller
         self.robot = robot
         self.kinematics = kinematics if kinematics is not None else FrameKinematics()  # the loop thread's own

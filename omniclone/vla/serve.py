@@ -39,6 +39,7 @@ from omniclone.vla.executor import ChunkExecutor, ChunkRecord, ExecutorConfig
 from omniclone.vla.fk_bridge import FKBridge
 from omniclone.vla.inference import InferenceWorker
 from omniclone.vla.policy import ChunkPolicy, ObservationHistory, PolicyError, history_depth
+from omniclone.viz.live_view import LiveView
 
 logger = logging.getLogger(__name__)
 
@@ -93,6 +94,10 @@ class VLAReference:
     def finish(self, record: TickRecord) -> None:
         srv, tick = self.server, record.tick
         k = tick.index
+        if srv.view is not None and record.window is not None:
+            lat = srv.executor.stats.latency_s
+            srv.view.log_tick(k, record.state, record.window[0], {"tick_work": record.work_ns / 1e6, "wake_late": tick.lateness_ns / 1e6,
+                                                                  "inference": lat[-1] * 1e3 if lat else None}, mode=srv.executor.mode)
         if srv.out.logging and srv.config.log_ticks:
             active = srv.executor.active
             rec = {"type": "tick", "k": k, "late_us": round(tick.lateness_ns / 1e3, 1), "work_us": round(record.work_ns / 1e3, 1),
@@ -109,7 +114,8 @@ class VLAServer:
     """Serves one `ChunkPolicy` on a connected robot back-end with a `Controller`."""
 
     def __init__(self, config: ServeConfig, policy: ChunkPolicy, backend: RobotBackend, controller: Controller, *,
-                 controller_name: str = "", status_stream: TextIO | None = sys.stderr, bridge: FKBridge | None = None) -> None:
+                 controller_name: str = "", status_stream: TextIO | None = sys.stderr, bridge: FKBridge | None = None,
+                 view: LiveView | None = None) -> None:
         cfg = config
         if policy.chunk_size < cfg.executor.chunk:
             raise PolicyError(f"{policy.description} predicts {policy.chunk_size} steps per chunk; --chunk {cfg.executor.chunk} needs at least that many")
@@ -120,6 +126,7 @@ class VLAServer:
         self.backend = backend
         self.controller = controller
         self.controller_name = controller_name or type(controller).__name__
+        self.view = view  # per-tick hook: the live view (`omniclone.viz`), opened and closed by the caller
         self.dt = 1.0 / cfg.rate_hz
         self.space = ActionSpace(policy.action_names)
         self.executor = ChunkExecutor(cfg.executor, self.space, int(getattr(controller, "horizon", 0)), bridge=bridge, dt=self.dt)
