@@ -3,7 +3,7 @@
 Goal (tracker issue): a 60 s recording of a retargeted walk records a robot that never falls. The walk is
 LAFAN1-G1 `walk2_subject3.csv` (Unitree's retargeting of LAFAN1; subject 3 was left out of the tracker's
 training), played by `omniclone_teleop`, recorded as a user would: one 60 s episode, the rendered head camera, h264.
-Two clocks, both measured in the same run: lock-step (`--robot.sim_clock=lockstep --teleop.motion_clock=frames`:
+Two clocks, both measured in the same run: lock-step (`--robot.sim_clock=lockstep`:
 sim and reference advance one 50 Hz tick per recorded row, whatever the load: how sim datasets are generated)
 and the wall clock (robot and clip in real time, as with a live operator; a starved CPU slews the sim). A fall is the pelvis below `FALL_HEIGHT_M`, counted by the sim
 back-end itself in its stats. Also: the rows recorded, and how closely the robot's joints follow the
@@ -37,7 +37,7 @@ CLOCKS = tuple(os.environ.get("RECORD_WALK_CLOCKS", "lockstep,wall").split(","))
 def record(motion: Path, home: Path, clock: str) -> tuple[Path, dict, float]:
     """lerobot-record one SECONDS-long episode offline on `clock`; returns the dataset root, the robot's stats and the wall time."""
     root, stats = home / "dataset", home / "record_stats.json"
-    clock_args = ["--robot.sim_clock=lockstep", "--teleop.motion_clock=frames"] if clock == "lockstep" else ["--robot.sim_clock=wall"]
+    clock_args = ["--robot.sim_clock=lockstep"] if clock == "lockstep" else ["--robot.sim_clock=wall"]
     env = dict(os.environ, HF_HUB_OFFLINE="1", HF_DATASETS_OFFLINE="1", WANDB_MODE="disabled",
                HF_HOME=str(home / "hf"), HF_LEROBOT_HOME=str(home / "lerobot"), OMP_NUM_THREADS="1")
     cmd = [
@@ -97,7 +97,7 @@ def main() -> None:
     ]) + (
         "\n\n`lerobot-record --robot.type=omniclone_g1 --teleop.type=omniclone_teleop --teleop.motion=...` with the "
         "default tracker and the rendered head camera; the fall count and lowest pelvis height are the sim back-end's "
-        "own stats (`--robot.stats_path`). lockstep: `--robot.sim_clock=lockstep --teleop.motion_clock=frames` (every "
+        "own stats (`--robot.stats_path`). lockstep: `--robot.sim_clock=lockstep` (every "
         "row one tick of sim and clip). wall: robot and clip in real time; fewer rows than 50 per second mean LeRobot's "
         "loop was starved by the machine's other work, and the sim then slews behind the clip."
     )

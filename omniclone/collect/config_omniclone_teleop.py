@@ -20,10 +20,6 @@ class OmniCloneTeleopConfig(TeleoperatorConfig):
     motion: str = DEFAULT_MOTION
     loop: bool = True
     speed: float = 1.0
-    # source=motion: the clip's clock. "wall" (default): played in real time, as an operator would move.
-    # "frames": one 50 Hz frame per recorded row, for `--robot.sim_clock=lockstep` (sim time then advances
-    # one tick per row too, so a starved recorder slows reference and robot alike and never desyncs them).
-    motion_clock: str = "wall"
     # source=udp: where to listen for `omniclone teleop send`, the pre-shared key (required off loopback;
     # also read from $OMNICLONE_TELEOP_KEY), the FIFO depth, and the seconds without a packet after which
     # the robot is sent the standing pose.
@@ -40,10 +36,6 @@ class OmniCloneTeleopConfig(TeleoperatorConfig):
 
         if not self.speed > 0:
             raise RecordingConfigError(f"teleop.speed must be positive, got {self.speed}")
-        from omniclone.collect.frame_sources import MOTION_CLOCKS
-
-        if self.motion_clock not in MOTION_CLOCKS:
-            raise RecordingConfigError(f"teleop.motion_clock must be one of {list(MOTION_CLOCKS)}, got {self.motion_clock!r}")
         if self.buffer < 1:
             raise RecordingConfigError(f"teleop.buffer must be at least 1 frame, got {self.buffer}")
         if not self.stale_timeout_s > 0:

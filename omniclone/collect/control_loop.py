@@ -218,6 +218,8 @@ class FollowedReference:
 
     def request_restart(self) -> None:
         self._restart = True
+        if hasattr(self.inner, "request_restart"):  # a clip is placed anew at the reset robot
+            self.inner.request_restart()
 
     def finish(self, record: TickRecord) -> None:
         self.inner.finish(record)

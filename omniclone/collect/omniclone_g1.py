@@ -27,7 +27,7 @@ from omniclone.collect.control_loop import ControlLoop, SampleQueue, TickSample
 from omniclone.collect.controllers import make_controller
 from omniclone.collect.display import RecordView
 from omniclone.collect.errors import RecordingConfigError
-from omniclone.collect.udp_source import live_source
+from omniclone.collect.frame_sources import live_source
 from omniclone.collect.layout import ACTION_NAMES, CAMERA_KEY, STATE_NAMES, parse_action, state_vector
 from omniclone.runtime.safety import TargetLimits
 from omniclone.embodiment import head as H
@@ -151,7 +151,7 @@ class OmniCloneG1(Robot):
         self.commands = CommandBuffer(HoldPolicy(cfg.command_timeout_s, cfg.hold_blend_s, cfg.engage_blend_s))
         lockstep = self.lockstep
         self.samples = SampleQueue(max_backlog=cfg.max_observation_backlog, lockstep=lockstep)
-        stream = live_source()  # lerobot-record --teleop.source=udp in this process: track its FIFO with its look-ahead
+        stream = live_source()  # lerobot-record with omniclone_teleop in this process: follow its stream or clip, with look-ahead
         self.loop = ControlLoop(
             self.backend, controller, self.commands, TargetLimits(actuation=actuation_of(controller)), self.samples, realtime=True, priority=cfg.control_thread_priority,
             lockstep=lockstep, follow=stream.follow(cfg.engage_blend_s) if stream is not None else None,

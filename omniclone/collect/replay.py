@@ -135,7 +135,7 @@ def replay_episode(root: str | Path, episode: int, *, controller: str = "auto", 
             act = ctrl.act(state, window)
             head = act.head_targets if act.head_targets is not None else cmd.head_pos
             hand = act.hand_targets if act.hand_targets is not None else cmd.hand_pos
-            targets, _ = limits.apply(Targets(act.joint_targets, np.asarray(head, float), np.asarray(hand, float)), state.joint_pos)
+            targets, _ = limits.apply(Targets(act.joint_targets, np.asarray(head, float), np.asarray(hand, float)), state.joint_pos, state.joint_vel)
             sim.step(targets.joints, targets.head)
             hands.step(targets.hands, POLICY_DT)
             state = sim.state()

@@ -24,17 +24,9 @@ from typing import Any
 import numpy as np
 
 from omniclone import rotations as rot
-from omniclone.collect.frame_sources import FrameSourceError, register_frame_source
+from omniclone.collect.frame_sources import _LIVE, FrameSourceError, register_frame_source
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, NUM_JOINTS
 from omniclone.motion.frame import ReferenceFrame
-
-
-_LIVE: list[UdpFrameSource] = []  # the sources receiving in this process, newest last
-
-
-def live_source() -> UdpFrameSource | None:
-    """The UDP source receiving in this process (the newest), if any."""
-    return _LIVE[-1] if _LIVE else None
 
 
 class UdpFrameSource:

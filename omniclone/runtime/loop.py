@@ -200,7 +200,7 @@ class LoopKernel:
             ref = window[0]
             head = _first(action.head_targets, ref.head_pos, targets.head)
             hand = _first(action.hand_targets, ref.hand_pos, targets.hands)
-            targets, limited = self.limits.apply(Targets(action.joint_targets, np.asarray(head, float), np.asarray(hand, float)), state.joint_pos)
+            targets, limited = self.limits.apply(Targets(action.joint_targets, np.asarray(head, float), np.asarray(hand, float)), state.joint_pos, state.joint_vel)
             t_limits = monotonic_ns()
             self.errors.succeeded()
         except Exception as exc:  # noqa: BLE001 - a failing step holds the last targets; the policy decides on a fault

@@ -23,7 +23,7 @@ def _state(t=0.0, yaw=0.0):
 
 
 def test_limits_clamp_range_and_torque():
-    lim = TargetLimits()
+    lim = TargetLimits(clamp_torque=True)
     jl = joint_limits()
     q = DEFAULT_JOINT_POS.copy()
     wanted = q.copy()
@@ -37,6 +37,38 @@ def test_limits_clamp_range_and_torque():
     assert report.joint_range >= 1 and report.torque >= 1 and report.head == 2 and report.hands == 12
 
 
+def test_torque_is_left_to_the_motors_by_default():
+    """By default only ranges are clamped: a target far from the joint (a large PD torque) passes, the motor saturates it."""
+    lim = TargetLimits()
+    q = DEFAULT_JOINT_POS.copy()
+    wanted = lim.upper.copy()  # every joint at the top of its range
+    assert np.count_nonzero(np.abs(KP * (wanted - q)) > EFFORT_LIMIT) >= 10  # asking far more torque than the motors have
+    out, report = lim.apply(Targets(wanted, np.zeros(2), np.full(12, 0.5)), q, np.zeros(29))
+    np.testing.assert_array_equal(out.joints, wanted)
+    assert report.torque == 0 and report.joint_range == 0
+
+
+def test_torque_window_accounts_for_the_pd_damping_term():
+    """With joint velocities the clamp binds where kp (q* - q) - kd qdot would exceed the limit, and nowhere else."""
+    from omniclone.controller.tracker import default_tracker
+    from omniclone.embodiment.actuation import actuation_of
+
+    act = actuation_of(default_tracker())
+    lim = TargetLimits(actuation=act, clamp_torque=True)
+    rng = np.random.default_rng(3)
+    q = DEFAULT_JOINT_POS.copy()
+    for _ in range(200):
+        qd = rng.uniform(-8.0, 8.0, 29)
+        wanted = q + rng.uniform(-2.5, 2.5, 29) * act.torque_limit / act.kp
+        wanted = np.clip(wanted, lim.lower, lim.upper)
+        out, report = lim.apply(Targets(wanted, np.zeros(2), np.full(12, 0.5)), q, qd)
+        pd = act.kp * (out.joints - q) - act.kd * qd
+        assert np.all(np.abs(pd) <= act.torque_limit + 1e-9)  # the motor is never asked for more than its limit
+        within = np.abs(act.kp * (wanted - q) - act.kd * qd) <= act.torque_limit
+        np.testing.assert_array_equal(out.joints[within], wanted[within])  # a torque the motor delivers is never taken away
+        assert report.torque == int(np.count_nonzero(~within))
+
+
 def test_torque_limits_follow_the_controllers_actuation_model():
     from dataclasses import replace
 
@@ -46,8 +78,8 @@ def test_torque_limits_follow_the_controllers_actuation_model():
     q = DEFAULT_JOINT_POS.copy()
     wanted = q + 0.9 * MJLAB_ACTUATION.torque_limit / MJLAB_ACTUATION.kp  # reachable with the soft gains only
     wanted = np.clip(wanted, joint_limits().lower, joint_limits().upper)
-    soft, _ = TargetLimits().apply(Targets(wanted, np.zeros(2), np.full(12, 0.5)), q)
-    hard, report = TargetLimits(actuation=stiff).apply(Targets(wanted, np.zeros(2), np.full(12, 0.5)), q)
+    soft, _ = TargetLimits(clamp_torque=True).apply(Targets(wanted, np.zeros(2), np.full(12, 0.5)), q)
+    hard, report = TargetLimits(actuation=stiff, clamp_torque=True).apply(Targets(wanted, np.zeros(2), np.full(12, 0.5)), q)
     np.testing.assert_allclose(soft.joints, wanted)
     assert report.torque > 20
     assert np.all(np.abs(stiff.kp * (hard.joints - q)) <= stiff.torque_limit + 1e-9)  # that model's PD torque stays in its limit

@@ -35,30 +35,6 @@ def test_motion_source_plays_in_real_time_and_loops_with_heading():
     assert rot.quat_yaw(f.root_quat) == pytest.approx(0.6 + 0.15, abs=1e-6)
 
 
-def test_frames_clock_plays_one_50hz_frame_per_action_whatever_the_wall_clock(tmp_path):
-    """--teleop.motion_clock=frames: the k-th action is the clip k/50 s after start, however fast or slow the caller is."""
-    import time
-
-    from omniclone.embodiment.timing import POLICY_HZ
-
-    path = tmp_path / "sway.npz"
-    clip = swaying_clip(seconds=2.0)
-    save_motion(clip, path)
-    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(motion=str(path), motion_clock="frames"))
-    teleop.connect()
-    try:
-        played = teleop.source.clip
-        for k in range(1, 31):
-            command = parse_action(teleop.get_action())
-            np.testing.assert_allclose(command.joint_pos, played.frame_at(k / POLICY_HZ).joint_pos, atol=1e-9)
-            if k == 10:
-                time.sleep(0.3)  # a stalled recorder: 15 wall-clock frames pass, the clip moves on by one
-    finally:
-        teleop.disconnect()
-    with pytest.raises(ValueError, match="motion_clock must be one of"):
-        OmniCloneTeleopConfig(motion_clock="sundial")
-
-
 def test_teleop_actions_are_valid_robot_commands(tmp_path):
     path = tmp_path / "sway.npz"
     save_motion(swaying_clip(seconds=1.0), path)

@@ -8,7 +8,8 @@ import pytest
 
 from omniclone.collect.commands import CommandBuffer
 from omniclone.collect.control_loop import ControlLoop, SampleQueue
-from omniclone.collect.udp_source import UdpFrameSource, live_source
+from omniclone.collect.frame_sources import live_source
+from omniclone.collect.udp_source import UdpFrameSource
 from omniclone.controller.base import JointReplayController
 from omniclone.controller.observations import observation_from_state, student_layout
 from omniclone.runtime.safety import TargetLimits

@@ -45,9 +45,9 @@ class SlowController(JointReplayController):
 
 
 class SlowLimits(TargetLimits):
-    def apply(self, targets, joint_pos):
+    def apply(self, targets, joint_pos, joint_vel=None):
         time.sleep(SLOW_S)
-        return super().apply(targets, joint_pos)
+        return super().apply(targets, joint_pos, joint_vel)
 
 
 class StillRobot:

@@ -1,0 +1,92 @@
+"""omniclone_g1 following a motion file in the same process: the clip on the robot's own clock, placed at the robot,
+with root translation and look-ahead (which a 47-value action cannot carry)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from omniclone import rotations as rot
+from omniclone.collect import OmniCloneTeleop, OmniCloneTeleopConfig
+from omniclone.collect.frame_sources import live_source
+from omniclone.collect.layout import parse_action
+from omniclone.motion import save_motion
+from omniclone.sim import G1Sim, G1SimConfig
+from tests.helpers import swaying_clip
+
+HORIZON = 8
+
+
+def _state_at(base, t: float, x: float, y: float, yaw: float):
+    return replace(base, time=t, root_pos=np.array([x, y, base.root_pos[2]]), root_quat=rot.yaw_to_quat(np.array(yaw)))
+
+
+def test_followed_clip_is_placed_at_the_robot_advances_one_frame_per_tick_and_looks_ahead(tmp_path):
+    path = tmp_path / "walk.npz"
+    save_motion(swaying_clip(seconds=3.0, speed=0.5, yaw_rate=0.3), path)
+    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(motion=str(path)))
+    teleop.connect()
+    try:
+        source = live_source()
+        assert source is teleop.source
+        provider = source.follow(ramp_s=0.0)
+        clip = source.clip
+        base = G1Sim(G1SimConfig(with_head=False)).reset(clip.frame(0))
+        state = _state_at(base, 10.0, 1.0, -2.0, 0.7)  # the robot stands away from the clip's origin, turned
+        provider.begin(state, np.zeros(12), HORIZON)
+        placed = clip.placed_at(0, 1.0, -2.0, 0.7)
+        for k in range(30):
+            state = _state_at(base, 10.0 + 0.02 * k, 1.0, -2.0, 0.7)  # time only: the clip does not wait for the robot
+            window = provider.reference(None, state, np.zeros(12), HORIZON)
+            assert len(window) == HORIZON + 1
+            for j in (0, 1, 4, 8):
+                np.testing.assert_allclose(window[j].root_pos, placed.root_pos[k + j], atol=1e-9)
+                np.testing.assert_allclose(window[j].joint_pos, placed.joint_pos[k + j], atol=1e-9)
+            assert np.linalg.norm(window[0].root_lin_vel[:2]) == pytest.approx(0.5, rel=0.05)  # translation reaches the tracker
+        np.testing.assert_allclose(placed.root_pos[0, :2], [1.0, -2.0], atol=1e-12)
+        assert float(rot.quat_yaw(placed.root_quat[0])) == pytest.approx(0.7, abs=1e-9)
+        command = parse_action(teleop.get_action())  # the action is what the robot tracked
+        np.testing.assert_allclose(command.joint_pos, window[0].joint_pos, atol=1e-9)
+        # an episode reset: the clip goes on from its next frame, placed where the reset robot stands
+        provider.request_restart()
+        state = _state_at(base, 11.0, -3.0, 4.0, -1.0)
+        window = provider.reference(None, state, np.zeros(12), HORIZON)
+        again = clip.placed_at(30, -3.0, 4.0, -1.0)
+        np.testing.assert_allclose(window[0].root_pos[:2], again.root_pos[30, :2], atol=1e-6)
+        np.testing.assert_allclose(window[0].joint_pos, clip.joint_pos[30], atol=1e-9)
+    finally:
+        teleop.disconnect()
+    assert live_source() is None
+
+
+def test_a_looped_clip_continues_where_its_last_pass_ended(tmp_path):
+    path = tmp_path / "walk.npz"
+    save_motion(swaying_clip(seconds=1.0, speed=0.5, yaw_rate=0.0), path)
+    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(motion=str(path), loop=True))
+    teleop.connect()
+    try:
+        provider = teleop.source.follow(ramp_s=0.0)
+        clip = teleop.source.clip
+        base = G1Sim(G1SimConfig(with_head=False)).reset(clip.frame(0))
+        provider.begin(base, np.zeros(12), 0)
+        xs = [provider.reference(None, replace(base, time=0.02 * k), np.zeros(12), 0)[0].root_pos[0] for k in range(3 * clip.num_frames)]
+        assert xs[-1] > 2.5 * (clip.root_pos[-1, 0] - clip.root_pos[0, 0])  # three passes forward, not three times the same metre
+        assert np.max(np.abs(np.diff(xs))) < 0.05  # no jump back at a pass boundary
+    finally:
+        teleop.disconnect()
+
+
+def test_a_followed_clip_must_play_at_its_own_rate(tmp_path):
+    from omniclone.collect.frame_sources import FrameSourceError
+
+    path = tmp_path / "walk.npz"
+    save_motion(swaying_clip(seconds=1.0), path)
+    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(motion=str(path), speed=2.0))
+    teleop.connect()
+    try:
+        with pytest.raises(FrameSourceError, match="teleop.speed=2"):
+            teleop.source.follow(ramp_s=1.0)
+    finally:
+        teleop.disconnect()
