@@ -3,9 +3,11 @@
 Goal (tracker issue): a 60 s recording of a retargeted walk records a robot that never falls. The walk is
 LAFAN1-G1 `walk2_subject3.csv` (Unitree's retargeting of LAFAN1; subject 3 was left out of the tracker's
 training), played by `omniclone_teleop`, recorded as a user would: one 60 s episode, the rendered head camera, h264.
-Two clocks, both measured in the same run: lock-step (`--robot.sim_clock=lockstep`:
-sim and reference advance one 50 Hz tick per recorded row, whatever the load: how sim datasets are generated)
-and the wall clock (robot and clip in real time, as with a live operator; a starved CPU slews the sim). A fall is the pelvis below `FALL_HEIGHT_M`, counted by the sim
+The robot follows the clip itself (`collect.motion_reference`: root translation and look-ahead, on the robot's
+clock). Two clocks, both measured in the same run: lock-step (`--robot.sim_clock=lockstep`: sim and clip advance
+one 50 Hz tick per recorded row, whatever the load: how sim datasets are generated; LeRobot's episode is given
+LOCKSTEP_WALL_S of wall time, and the goal needs at least 60 s of simulated time in it) and the wall clock (robot
+and clip in real time, as with a live operator; a starved CPU slews the sim, and the clip with it). A fall is the pelvis below `FALL_HEIGHT_M`, counted by the sim
 back-end itself in its stats. Also: the rows recorded, and how closely the robot's joints follow the
 commanded ones in the dataset (mean |commanded - measured| over the 29 joints).
 """
@@ -31,6 +33,7 @@ FPS = 50
 CAMERA = os.environ.get("RECORD_WALK_CAMERA", "render")  # synthetic: no rendering load beside the control loop
 
 
+LOCKSTEP_WALL_S = float(os.environ.get("RECORD_WALK_LOCKSTEP_WALL_S", 3 * SECONDS))  # a loaded machine records < 50 rows/s
 CLOCKS = tuple(os.environ.get("RECORD_WALK_CLOCKS", "lockstep,wall").split(","))  # both, in one run, by default
 
 
@@ -44,12 +47,12 @@ def record(motion: Path, home: Path, clock: str) -> tuple[Path, dict, float]:
         str(Path(sys.executable).parent / "lerobot-record"), "--robot.type=omniclone_g1", "--teleop.type=omniclone_teleop",
         f"--teleop.motion={motion}", f"--robot.camera={CAMERA}", f"--robot.stats_path={stats}",
         "--dataset.repo_id=omniclone/walk60", f"--dataset.root={root}", f"--dataset.fps={FPS}", "--dataset.num_episodes=1",
-        f"--dataset.episode_time_s={SECONDS}", "--dataset.reset_time_s=0", "--dataset.single_task=walk",
+        f"--dataset.episode_time_s={LOCKSTEP_WALL_S if clock == 'lockstep' else SECONDS:g}", "--dataset.reset_time_s=0", "--dataset.single_task=walk",
         "--dataset.push_to_hub=false", "--dataset.streaming_encoding=true", "--dataset.rgb_encoder.vcodec=h264",
         "--dataset.rgb_encoder.preset=ultrafast", "--play_sounds=false", *clock_args,
     ]
     start = time.perf_counter()
-    result = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=SECONDS + 600)
+    result = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=LOCKSTEP_WALL_S + SECONDS + 600)
     wall = time.perf_counter() - start
     if result.returncode != 0:
         raise SystemExit(f"lerobot-record failed (exit {result.returncode}):\n{result.stderr[-3000:]}")
@@ -83,23 +86,26 @@ def main() -> None:
             rows, joint_err = joint_following(root)
         falls = stats["falls"]
         print(json.dumps({k: v for k, v in stats.items() if not isinstance(v, list)}))
-        print(f"{clock}: {SECONDS} s of {CLIP}: {rows} rows in {wall:.0f} s wall; falls {falls} at {stats['fall_times_s']}; "
+        sim_s = rows / FPS
+        print(f"{clock}: {CLIP}: {rows} rows ({sim_s:.1f} s of robot time) in {wall:.0f} s wall; falls {falls} at {stats['fall_times_s']}; "
               f"pelvis min {stats['pelvis_height_min_m']} m; mean joint |command - measured| {joint_err:.3f} rad")
+        met = falls == 0 and (clock != "lockstep" or sim_s >= SECONDS)
         rows_md.append(
-            f"| `{CLIP}`, first {SECONDS} s | {clock} | {wall:.0f} s wall | {rows} | {falls}"
+            f"| `{CLIP}` | {clock} | {wall:.0f} s wall | {rows} ({sim_s:.1f} s) | {falls}"
             f"{' (at ' + ', '.join(f'{t:.1f} s' for t in stats['fall_times_s']) + ')' if falls else ''} | "
-            f"{stats['pelvis_height_min_m']:.3f} m | {joint_err:.3f} rad | {verdict(-falls, 0)} |")
+            f"{stats['pelvis_height_min_m']:.3f} m | {joint_err:.3f} rad | {verdict(int(met), 1)} |")
     body = "\n".join([
-        "| walk (LAFAN1-G1, held-out subject 3) | clock | recorded | rows at 50 Hz | falls (pelvis < "
-        f"{FALL_HEIGHT_M} m) | lowest pelvis | mean joint abs(command - measured) | goal: no fall |",
+        "| walk (LAFAN1-G1, held-out subject 3) | clock | recorded | rows at 50 Hz (robot time) | falls (pelvis < "
+        f"{FALL_HEIGHT_M} m) | lowest pelvis | mean joint abs(command - measured) | goal: no fall (lockstep: in >= {SECONDS} s) |",
         "|---|---|---|---|---|---|---|---|",
         *rows_md,
     ]) + (
         "\n\n`lerobot-record --robot.type=omniclone_g1 --teleop.type=omniclone_teleop --teleop.motion=...` with the "
         "default tracker and the rendered head camera; the fall count and lowest pelvis height are the sim back-end's "
-        "own stats (`--robot.stats_path`). lockstep: `--robot.sim_clock=lockstep` (every "
-        "row one tick of sim and clip). wall: robot and clip in real time; fewer rows than 50 per second mean LeRobot's "
-        "loop was starved by the machine's other work, and the sim then slews behind the clip."
+        "own stats (`--robot.stats_path`). The robot follows the clip itself (root translation, look-ahead, its own clock). "
+        f"lockstep: `--robot.sim_clock=lockstep` (every row one tick of sim and clip; a {LOCKSTEP_WALL_S:g} s wall-clock "
+        "episode). wall: robot and clip in real time; fewer rows than 50 per second mean LeRobot's loop was starved by "
+        "the machine's other work, and the sim (with the clip) then slews behind the wall clock."
     )
     write_section("record_walk", "A 60 s recording of a retargeted walk (default tracker)", body)
 
