@@ -21,14 +21,14 @@ from omniclone.motion.clip import MotionClip
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.runtime.loop import TickRecord
 from omniclone.runtime.rate import Tick
+from omniclone.teleop.buffer import BufferedFrame, BufferTick
+from omniclone.teleop.supervisor import WAITING, ReferenceSupervisor, SupervisorConfig
 
 
 class MotionReference:
     """`runtime.loop.ReferenceProvider` over a clip: frame k at the k-th tick after engaging, placed at the robot."""
 
     def __init__(self, clip: MotionClip, *, loop: bool, ramp_s: float) -> None:
-        from omniclone.teleop.supervisor import SupervisorConfig
-
         self.clip = clip
         self.loop = loop
         self.config = SupervisorConfig(stale_timeout_s=1e9, safe_hold="stand", ramp_s=ramp_s)  # a file never goes stale
@@ -36,19 +36,16 @@ class MotionReference:
         self.supervisor = None
         self.tracked: ReferenceFrame | None = None  # what the latest tick tracked (window[0])
         self._passes: list[MotionClip] = []
+        self._first_pass = 0  # the loop pass of the frame the clip was last placed at
         self._frames: dict[int, ReferenceFrame] = {}  # by tick index: the same objects from tick to tick (the tracker caches per frame)
         self._k = 0
         self._replace = False
 
     @property
     def mode(self) -> str:
-        from omniclone.teleop.supervisor import WAITING
-
         return self.supervisor.mode if self.supervisor is not None else WAITING
 
     def begin(self, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
-        from omniclone.teleop.buffer import BufferTick
-
         self._engage(state, 0)
         window = self.supervisor.step(_ns(state), BufferTick(None, False, 0, [], 0), None, state, horizon)
         self.tracked = window[0]
@@ -56,8 +53,6 @@ class MotionReference:
 
     def _engage(self, state: RobotState, k: int) -> None:
         """Place the clip so that its k-th frame is where the robot stands, and ramp into it from the robot's pose."""
-        from omniclone.teleop.supervisor import ReferenceSupervisor
-
         i = k % self.clip.num_frames if self.loop else min(k, self.clip.num_frames - 1)
         yaw = float(rot.quat_yaw(np.asarray(state.root_quat, dtype=np.float64)))
         placed = self.clip.placed_at(i, float(state.root_pos[0]), float(state.root_pos[1]), yaw)
@@ -85,8 +80,6 @@ class MotionReference:
         return frame
 
     def reference(self, tick: Tick, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
-        from omniclone.teleop.buffer import BufferedFrame, BufferTick
-
         if self._replace:
             self._replace = False
             self._engage(state, self._k)

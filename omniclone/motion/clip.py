@@ -249,11 +249,9 @@ class MotionClip:
 
     def placed_at(self, index: int, x: float, y: float, yaw: float) -> "MotionClip":
         """The clip turned about z and moved so that frame `index`'s root is above (x, y) with heading `yaw` (heights kept)."""
-        q = rot.yaw_to_quat(np.array(yaw - float(rot.quat_yaw(self.root_quat[index]))))
-        shifted = self.root_pos - np.array([self.root_pos[index, 0], self.root_pos[index, 1], 0.0])
-        root_pos = rot.quat_apply(np.broadcast_to(q, (self.num_frames, 4)), shifted) + np.array([x, y, 0.0])
-        root_quat = rot.quat_mul(np.broadcast_to(q, (self.num_frames, 4)), self.root_quat)
-        return self._derive(root_pos, root_quat, self.joint_pos)
+        turn = yaw - float(rot.quat_yaw(self.root_quat[index]))
+        anchor = rot.quat_apply(rot.yaw_to_quat(np.array(turn)), np.array([self.root_pos[index, 0], self.root_pos[index, 1], 0.0]))
+        return self.transformed(np.array([x, y, 0.0]) - anchor, turn)
 
 
 def concatenate(clips: list[MotionClip], *, align: bool = True, name: str = "") -> MotionClip:
