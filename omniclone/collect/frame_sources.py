@@ -72,7 +72,8 @@ def live_source():
 
 
 class MotionFileSource:
-    """A clip played in real time (wall clock since `start()`), optionally looped and sped up."""
+    """A clip played in real time (wall clock since `start()`), optionally looped and sped up (a robot loop
+    following it plays the clip retimed by `speed` on its own clock)."""
 
     def __init__(self, clip: MotionClip, *, loop: bool = True, speed: float = 1.0, clock: Callable[[], float] = time.perf_counter) -> None:
         if speed <= 0:
@@ -101,10 +102,7 @@ class MotionFileSource:
         """A reference provider for a robot loop in this process (`collect.motion_reference`); `latest` then reports what it tracks."""
         from omniclone.collect.motion_reference import MotionReference
 
-        if self.speed != 1.0:
-            raise FrameSourceError(f"teleop.speed={self.speed:g}: a robot following the clip plays it at its own rate; use speed 1 "
-                                   "(or resample the clip) to record it")
-        self.follower = MotionReference(self.clip, loop=self.loop, ramp_s=ramp_s)
+        self.follower = MotionReference(self.clip.played_at(self.speed), loop=self.loop, ramp_s=ramp_s)
         return self.follower
 
     def time(self) -> float:

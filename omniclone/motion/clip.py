@@ -192,8 +192,8 @@ class MotionClip:
             meta=dict(self.meta),
         )
 
-    def resample_at(self, times: np.ndarray) -> "MotionClip":
-        """Values at arbitrary times (s): linear for positions and angles, slerp for orientations."""
+    def _interpolate(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Root position, root orientation and joint positions at `times` (s): linear, slerp for orientations."""
         x = np.clip(np.asarray(times, dtype=np.float64) * self.fps, 0.0, self.num_frames - 1)
         lo = np.floor(x).astype(np.int64)
         hi = np.minimum(lo + 1, self.num_frames - 1)
@@ -201,8 +201,22 @@ class MotionClip:
         root_pos = (1 - w) * self.root_pos[lo] + w * self.root_pos[hi]
         joint_pos = (1 - w) * self.joint_pos[lo] + w * self.joint_pos[hi]
         root_quat = rot.quat_slerp(self.root_quat[lo], self.root_quat[hi], w[:, 0])
+        return root_pos, root_quat, joint_pos
+
+    def resample_at(self, times: np.ndarray) -> "MotionClip":
+        """Values at arbitrary times (s): linear for positions and angles, slerp for orientations."""
         fps = 1.0 / float(times[1] - times[0]) if len(times) > 1 and times[1] > times[0] else self.fps
-        return self._derive(root_pos, root_quat, joint_pos, fps=fps)
+        return self._derive(*self._interpolate(times), fps=fps)
+
+    def played_at(self, speed: float) -> "MotionClip":
+        """The clip as it looks played `speed` times as fast, at the same frame rate (velocities scale with it)."""
+        speed = float(speed)
+        if not np.isfinite(speed) or speed <= 0:
+            raise ValueError(f"played_at: speed must be positive, got {speed}")
+        if abs(speed - 1.0) < 1e-12:
+            return self
+        n = int(np.floor(self.duration * self.fps / speed + 1e-6)) + 1
+        return self._derive(*self._interpolate(np.arange(n) * speed / self.fps))
 
     def resample(self, fps: float) -> "MotionClip":
         """The clip at another frame rate, covering the same time span."""

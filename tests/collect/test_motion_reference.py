@@ -78,15 +78,22 @@ def test_a_looped_clip_continues_where_its_last_pass_ended(tmp_path):
         teleop.disconnect()
 
 
-def test_a_followed_clip_must_play_at_its_own_rate(tmp_path):
-    from omniclone.collect.frame_sources import FrameSourceError
-
+def test_a_followed_clip_played_faster_advances_speed_frames_per_tick(tmp_path):
     path = tmp_path / "walk.npz"
-    save_motion(swaying_clip(seconds=1.0), path)
-    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(motion=str(path), speed=2.0))
+    save_motion(swaying_clip(seconds=2.0, speed=0.5, yaw_rate=0.3), path)
+    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(motion=str(path), speed=2.0, loop=False))
     teleop.connect()
     try:
-        with pytest.raises(FrameSourceError, match="teleop.speed=2"):
-            teleop.source.follow(ramp_s=1.0)
+        provider = teleop.source.follow(ramp_s=0.0)
+        clip = teleop.source.clip
+        base = G1Sim(G1SimConfig(with_head=False)).reset(clip.frame(0))
+        provider.begin(base, np.zeros(12), HORIZON)
+        placed = clip.placed_at(0, *base.root_pos[:2], float(rot.quat_yaw(base.root_quat)))
+        for k in range(20):
+            window = provider.reference(None, replace(base, time=0.02 * k), np.zeros(12), HORIZON)
+            for j in (0, 2, 8):  # tick k and its look-ahead see the clip at twice the time: frame 2(k + j)
+                np.testing.assert_allclose(window[j].joint_pos, clip.joint_pos[2 * (k + j)], atol=1e-9)
+                np.testing.assert_allclose(window[j].root_pos, placed.root_pos[2 * (k + j)], atol=1e-9)
+            assert np.linalg.norm(window[0].root_lin_vel[:2]) == pytest.approx(1.0, rel=0.05)  # twice the clip's 0.5 m/s
     finally:
         teleop.disconnect()

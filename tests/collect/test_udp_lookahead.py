@@ -92,4 +92,5 @@ def test_the_robot_loop_gives_the_tracker_the_same_look_ahead_as_teleop_serve():
             same += 1
             np.testing.assert_array_equal(observation_from_state(LAYOUT, standing, wa, zero), observation_from_state(LAYOUT, standing, wb, zero))
     assert deep >= 0.8 * len(common), f"only {deep} of {len(common)} robot windows looked 2 frames ahead"
-    assert same >= len(common) / 3, f"{same} of {len(common)} windows alike"
+    # how many windows coincide is the two clocks' phase against the arrivals (31-60 of 95 seen): enough to compare
+    assert same >= 15, f"only {same} of {len(common)} windows alike: too few to compare the observations"

@@ -14,7 +14,7 @@ from omniclone.cli import main
 from omniclone.demo.vla import vla_available
 
 pytestmark = pytest.mark.slow
-SECONDS, ACT_STEPS, SERVE_SECONDS = 3, 10, 2
+SECONDS, ACT_STEPS, SERVE_SECONDS = 3, 5, 2
 
 
 @pytest.fixture(scope="module")

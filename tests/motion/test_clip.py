@@ -48,6 +48,21 @@ def test_resample_keeps_time_span_and_interpolates():
         clip.resample(0.0)
 
 
+def test_played_at_retimes_the_clip_at_its_own_frame_rate():
+    clip = swaying_clip(seconds=3.0, fps=50.0, speed=0.5, yaw_rate=0.3)
+    fast = clip.played_at(1.5)
+    assert fast.fps == 50.0 and fast.num_frames == 101 and fast.duration == pytest.approx(clip.duration / 1.5)
+    np.testing.assert_allclose(fast.root_pos[:, 0], 0.5 * 1.5 * fast.times, atol=1e-12)  # the root moves 1.5 x as fast
+    np.testing.assert_allclose(fast.root_lin_vel[2:-2, 0], 0.75, atol=1e-9)
+    np.testing.assert_allclose(fast.joint_pos[::2], clip.joint_pos[::3], atol=1e-12)  # frame 2k is the clip's frame 3k
+    slow = clip.played_at(0.5)
+    assert slow.num_frames == 2 * clip.num_frames - 1
+    np.testing.assert_allclose(slow.joint_pos[::2], clip.joint_pos, atol=1e-12)
+    assert clip.played_at(1.0) is clip
+    with pytest.raises(ValueError, match="speed must be positive"):
+        clip.played_at(-1.0)
+
+
 def test_frame_and_frame_at():
     clip = swaying_clip()
     f = clip.frame(10)
