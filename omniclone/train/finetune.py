@@ -7,6 +7,9 @@ the privileged teacher observation (`controller.observations.teacher_layout`), f
 `critic_warmup` iterations before the actor moves, so the first policy gradients come from a
 value function that already knows the student. Rewards, terminations and domain randomisation
 are the task's (`train.mujoco_rewards`, `train.mujoco_env`); time-outs bootstrap from the value.
+An optional distillation regulariser (`distill_coef` > 0) adds the MSE between the actor's mean and the
+teacher's action at every visited state to the actor's loss, its weight falling linearly to 0 over
+`distill_iterations`: PPO starts near what the teacher does (e.g. push recovery) and is let go gradually.
 A run directory holds `model_<it>.pt` (actor, critic, log-std, optimisers, counters; `resume`
 continues from the latest), `student.onnx` and `progress.jsonl`.
 """
@@ -60,7 +63,19 @@ class FinetuneConfig:
     save_interval: int = 20
     max_minutes: float = 0.0  # stop with a checkpoint after this much wall time (0: no limit)
     seed: int = 0
+    distill_coef: float = 0.0  # weight of the distillation regulariser when the actor starts moving (0: off)
+    distill_iterations: int = 200  # actor iterations over which that weight falls linearly to 0
+    teacher: str = ""  # the regulariser's teacher spec (train.teachers); empty: the one the student was distilled from
     env: dict = field(default_factory=dict)  # extra MujocoEnvConfig fields
+
+
+def distill_weight(cfg: FinetuneConfig, iteration: int) -> float:
+    """The distillation regulariser's weight at `iteration`: `distill_coef` when the actor starts (after the critic
+    warm-up), falling linearly to 0 over `distill_iterations`."""
+    if cfg.distill_coef <= 0:
+        return 0.0
+    done = max(0, iteration - cfg.critic_warmup)
+    return cfg.distill_coef * max(0.0, 1.0 - done / max(1, cfg.distill_iterations))
 
 
 def resolve_init(init: str | Path) -> tuple[Path, DistillConfig]:
@@ -151,6 +166,14 @@ def finetune(cfg: FinetuneConfig, clips: list, weights: np.ndarray | None = None
     env_cfg = MujocoEnvConfig(num_envs=cfg.num_envs, threads=cfg.threads, future_offsets=tuple(arch.future_offsets),
                               episode_length_s=cfg.episode_length_s, randomize=cfg.randomize, rewards=True,
                               seed=cfg.seed + state["iteration"], **cfg.env)
+    teacher = None
+    if cfg.distill_coef > 0:
+        from omniclone.train.teachers import build_teacher
+
+        teacher = build_teacher(cfg.teacher or arch.teacher, cfg.num_envs, run_dir)
+        if not teacher.actuation.same_as(actuation):
+            raise ValueError(f"distillation regulariser: teacher {cfg.teacher or arch.teacher!r} acts in another actuation model "
+                             f"than the student ({ckpt}); use the teacher the student was distilled from")
     env = MujocoTrackingEnv(clips, env_cfg, actuation=actuation, weights=weights)
     b, steps = cfg.num_envs, cfg.steps_per_env
     last_action = np.zeros((b, NUM_JOINTS))
@@ -159,6 +182,8 @@ def finetune(cfg: FinetuneConfig, clips: list, weights: np.ndarray | None = None
 
     def on_reset(envs: np.ndarray) -> None:
         last_action[envs] = 0.0
+        if teacher is not None:
+            teacher.reset(envs)
 
     env.reset_hook = on_reset
     gen = torch.Generator().manual_seed(cfg.seed + 7919 * state["iteration"])
@@ -170,6 +195,7 @@ def finetune(cfg: FinetuneConfig, clips: list, weights: np.ndarray | None = None
         while run.running:
             it = state["iteration"]
             warmup = it < cfg.critic_warmup
+            w_distill = distill_weight(cfg, it)
             t0 = time.perf_counter()
             obs_a = torch.zeros(steps, b, layout.size)
             obs_c = torch.zeros(steps, b, critic_layout.size)
@@ -178,6 +204,7 @@ def finetune(cfg: FinetuneConfig, clips: list, weights: np.ndarray | None = None
             values = torch.zeros(steps, b)
             rewards = torch.zeros(steps, b)
             dones = torch.zeros(steps, b)
+            labels = torch.zeros(steps, b, NUM_JOINTS) if teacher is not None else None
             terms: dict[str, float] = {}
             falls = ends = 0
             mpjpe = []
@@ -195,6 +222,9 @@ def finetune(cfg: FinetuneConfig, clips: list, weights: np.ndarray | None = None
                 if clip_value is not None:
                     applied = np.clip(applied, -clip_value, clip_value)
                 last_action[:] = applied
+                if teacher is not None:
+                    labels[t] = torch.from_numpy(teacher.act(env).astype(np.float32))  # what the teacher does in this state
+                    teacher.applied(applied)
                 result = env.step(applied)
                 r = torch.from_numpy(result.reward.astype(np.float32))
                 r = r + cfg.gamma * value * torch.from_numpy(result.time_out.astype(np.float32))  # a time-out is not a failure
@@ -218,10 +248,11 @@ def finetune(cfg: FinetuneConfig, clips: list, weights: np.ndarray | None = None
             critic.update_normalization(td("critic", obs_c.reshape(-1, critic_layout.size)))
             flat = lambda x: x.reshape(steps * b, *x.shape[2:])  # noqa: E731
             fo_a, fo_c, fa, flp, fv, fadv, fret = map(flat, (obs_a, obs_c, acts, logps, values, adv, returns))
+            flabels = flat(labels) if labels is not None else None
             fadv = (fadv - fadv.mean()) / (fadv.std() + 1e-8)
             n = steps * b
             mb = n // cfg.minibatches
-            stats = {"value_loss": [], "surrogate": [], "kl": [], "clip_fraction": []}
+            stats = {"value_loss": [], "surrogate": [], "kl": [], "clip_fraction": [], "distill_loss": []}
             actor.train()
             for _ in range(cfg.epochs):
                 perm = torch.randperm(n, generator=gen)
@@ -242,8 +273,13 @@ def finetune(cfg: FinetuneConfig, clips: list, weights: np.ndarray | None = None
                     ratio = torch.exp(logp - flp[idx])
                     surrogate = -torch.min(ratio * fadv[idx], ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * fadv[idx]).mean()
                     entropy = (log_std + 0.5 * math.log(2 * math.pi * math.e)).sum()
+                    loss = surrogate - cfg.entropy_coef * entropy
+                    if flabels is not None:
+                        distill_loss = ((mean - flabels[idx]) ** 2).mean()
+                        stats["distill_loss"].append(float(distill_loss.detach()))
+                        loss = loss + w_distill * distill_loss
                     actor_opt.zero_grad()
-                    (surrogate - cfg.entropy_coef * entropy).backward()
+                    loss.backward()
                     torch.nn.utils.clip_grad_norm_([*actor.parameters(), log_std], cfg.max_grad_norm)
                     actor_opt.step()
                     with torch.no_grad():
@@ -263,13 +299,16 @@ def finetune(cfg: FinetuneConfig, clips: list, weights: np.ndarray | None = None
                 "reward_per_step": float(rewards.mean()), "episode_return": float(np.mean(recent)) if recent else None,
                 "falls": falls, "episodes_ended": ends, "mpjpe_mm": 1000.0 * float(np.mean(mpjpe)),
                 "std": float(log_std.detach().exp().mean()), "actor_lr": actor_opt.param_groups[0]["lr"], **{k: (float(np.mean(v)) if v else None) for k, v in stats.items()},
+                "distill_weight": w_distill if teacher is not None else None,
+                "distill_loss_first": stats["distill_loss"][0] if stats["distill_loss"] else None,
+                "distill_loss_last": stats["distill_loss"][-1] if stats["distill_loss"] else None,
                 "terms": terms,
             }
             postfix = dict(r=f"{record['reward_per_step']:.3f}", mpjpe=f"{record['mpjpe_mm']:.0f}mm", falls=falls,
                            kl=f"{record['kl'] or 0:.4f}", sps=f"{record['env_steps_per_s']:.0f}")
             if run.end_iteration(n, record, postfix):
                 _save(run_dir, actor, critic, log_std, actor_opt, critic_opt, state)
-                onnx_path = _export(actor, layout, actuation, cfg, arch, state, onnx_path)
+                onnx_path = _export(actor, layout, actuation, cfg, arch, state, onnx_path, teacher)
     finally:
         run.close()
         env.close()
@@ -283,11 +322,13 @@ def _save(run_dir: Path, actor, critic, log_std, actor_opt, critic_opt, state: d
     return path
 
 
-def _export(actor, layout, actuation, cfg: FinetuneConfig, arch: DistillConfig, state: dict, path: Path) -> Path:
+def _export(actor, layout, actuation, cfg: FinetuneConfig, arch: DistillConfig, state: dict, path: Path, teacher=None) -> Path:
     distilled = state.get("distilled", {})
     training = {
         "backend": "mujoco", "method": "dagger+ppo", "teacher": distilled.get("teacher", arch.teacher), "init": state["init"],
         "iterations": state["iteration"], "samples": state["samples"], "wall_s": round(state["wall_s"], 1),
         "num_envs": cfg.num_envs, "motion": str(cfg.motion), "randomize": cfg.randomize, "distillation": distilled,
     }
+    if teacher is not None:
+        training["distill_regulariser"] = {"coef": cfg.distill_coef, "iterations": cfg.distill_iterations, "teacher": teacher.description}
     return export_tracker(actor, layout, actuation, training, arch, path)

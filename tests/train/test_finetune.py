@@ -77,6 +77,27 @@ def test_finetune_warms_the_critic_first_then_moves_the_actor_resumes_and_export
     assert controller.actuation.same_as(TWIST2_ACTUATION) and controller.layout.tokens[-1] == ("drift", 5)
 
 
+def test_distillation_regulariser_pulls_the_actor_to_the_teacher_with_a_falling_weight(distilled, walk_clip, tmp_path):
+    from omniclone.controller.export import read_metadata
+    from omniclone.train.finetune import FinetuneConfig, distill_weight, finetune
+
+    run = tmp_path / "ppo_reg"
+    # one full-batch minibatch per update, so the first and last updates of an iteration see the same samples
+    cfg = FinetuneConfig(motion="walk", init=str(distilled), run_dir=str(run), iterations=3, num_envs=4, steps_per_env=6, epochs=4,
+                         minibatches=1, critic_warmup=1, save_interval=3, critic_dims=(32,), actor_lr=1e-3, desired_kl=10.0,
+                         distill_coef=100.0, distill_iterations=4)
+    assert [distill_weight(cfg, it) for it in (0, 1, 2, 3, 5, 9)] == [100.0, 100.0, 75.0, 50.0, 0.0, 0.0]
+    path = finetune(cfg, [walk_clip], progress=False)
+    records = [json.loads(line) for line in (run / "progress.jsonl").read_text().splitlines()]
+    assert [r["distill_weight"] for r in records] == [100.0, 100.0, 75.0]
+    assert records[0]["distill_loss_first"] is None  # the critic warm-up does not move the actor
+    for r in records[1:]:  # the regulariser dominates the surrogate here: four Adam steps bring the actor towards the teacher
+        assert 0 < r["distill_loss_last"] < 0.9 * r["distill_loss_first"], r
+    reg = read_metadata(path)["training"]["distill_regulariser"]
+    assert reg["coef"] == 100.0 and reg["iterations"] == 4 and "twist2" in reg["teacher"]
+    assert distill_weight(FinetuneConfig(motion="m", init="i", run_dir="r"), 50) == 0.0  # off by default
+
+
 def test_train_tracker_finetune_needs_a_distilled_init(walk_file, tmp_path, capsys):
     from omniclone.cli import main
 
