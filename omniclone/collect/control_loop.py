@@ -41,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from omniclone.collect.commands import CommandBuffer
+from omniclone.collect.command_buffer import CommandBuffer
 from omniclone.collect.layout import Command, frame_to_command
 from omniclone.controller.base import Controller
 from omniclone.embodiment.state import RobotState

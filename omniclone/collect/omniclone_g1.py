@@ -21,7 +21,7 @@ from lerobot.robots.robot import Robot
 
 from omniclone.collect import durable  # noqa: F401
 from omniclone.runtime.backend import BackendError, make_backend
-from omniclone.collect.commands import CommandBuffer, HoldPolicy
+from omniclone.collect.command_buffer import CommandBuffer, HoldPolicy
 from omniclone.collect.config_omniclone_g1 import ROBOT_TYPE, OmniCloneG1Config
 from omniclone.collect.control_loop import ControlLoop, SampleQueue, TickSample
 from omniclone.collect.controllers import make_controller

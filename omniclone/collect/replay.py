@@ -17,7 +17,7 @@ import numpy as np
 import pyarrow.parquet as pq
 
 from omniclone import rotations as rot
-from omniclone.collect.commands import CommandBuffer, HoldPolicy
+from omniclone.collect.command_buffer import CommandBuffer, HoldPolicy
 from omniclone.collect.controllers import make_controller
 from omniclone.collect.layout import GROUPS, STATE_DIM, command_from_vector, state_vector
 from omniclone.runtime.safety import TargetLimits, Targets

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from omniclone import rotations as rot
-from omniclone.collect.commands import CommandBuffer, HoldPolicy
+from omniclone.collect.command_buffer import CommandBuffer, HoldPolicy
 from omniclone.runtime.camera import CameraFrame, FrameTimeline
 from omniclone.collect.layout import default_command
 from omniclone.runtime.safety import TargetLimits, Targets

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from omniclone.collect.commands import CommandBuffer
+from omniclone.collect.command_buffer import CommandBuffer
 from omniclone.collect.control_loop import ControlLoop, SampleQueue
 from omniclone.collect.frame_sources import live_source
 from omniclone.collect.udp_source import UdpFrameSource
