@@ -194,7 +194,7 @@ class CommandReference:
 
 
 class FollowedReference:
-    """Another provider (a live teleop stream, `udp_source.follow`) in the place of the command buffer; samples carry its reference as the command."""
+    """Another provider (a live teleop stream, `teleop.udp_frame_source.follow`) in the place of the command buffer; samples carry its reference as the command."""
 
     def __init__(self, loop: ControlLoop, inner) -> None:
         self.loop = loop

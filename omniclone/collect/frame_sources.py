@@ -11,7 +11,7 @@ fails before `lerobot-record` creates the dataset. Sources are built by name fro
   While it plays, `omniclone_g1` connected in the same process follows the clip itself
   (`live_source().follow`, `collect.motion_reference`): on the robot's own clock, with root translation
   and look-ahead, which an action cannot carry; the action is then the frame the robot tracked;
-- `udp`: the teleop UDP receiver (`omniclone.teleop`, registered by `omniclone.collect.udp_source`):
+- `udp`: the teleop UDP receiver (`omniclone.teleop`, registered by `omniclone.teleop.udp_frame_source`):
   frames from `omniclone teleop send`, after the receiver's FIFO / zero-order hold.
 """
 

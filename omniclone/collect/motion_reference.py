@@ -2,11 +2,11 @@
 
 `lerobot-record --teleop.type=omniclone_teleop --teleop.motion=FILE` plays a clip. The command that
 an action carries has no root translation, so the robot loop follows the clip itself (as it follows a
-live UDP stream, `udp_source`): each tick it tracks the clip's next 50 Hz frame, with the look-ahead
+live UDP stream, `teleop.udp_frame_source`): each tick it tracks the clip's next 50 Hz frame, with the look-ahead
 the tracker reads, root translation and velocity included. The clip advances one frame per control
 tick of the robot, so reference and robot share one clock: a starved recorder, the sim back-end's
 slewed clock and `--robot.sim_clock=lockstep` slow both alike. The clip is placed where the robot
-stands when it engages (its xy and heading), engaged through the teleop supervisor's ramp, looped
+stands when it engages (its xy and heading), engaged through the reference supervisor's ramp (`runtime.supervisor`), looped
 with each pass continuing where the last ended, and placed anew at each episode reset.
 """
 
@@ -19,10 +19,10 @@ from omniclone.embodiment.frame_kinematics import FrameKinematics
 from omniclone.embodiment.state import RobotState
 from omniclone.motion.clip import MotionClip
 from omniclone.motion.frame import ReferenceFrame
+from omniclone.runtime.frame_buffer import BufferedFrame, BufferTick
 from omniclone.runtime.loop import TickRecord
 from omniclone.runtime.rate import Tick
-from omniclone.teleop.buffer import BufferedFrame, BufferTick
-from omniclone.teleop.supervisor import WAITING, ReferenceSupervisor, SupervisorConfig
+from omniclone.runtime.supervisor import WAITING, ReferenceSupervisor, SupervisorConfig
 
 
 class MotionReference:

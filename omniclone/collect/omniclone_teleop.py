@@ -13,7 +13,6 @@ from typing import Any
 from lerobot.teleoperators.teleoperator import Teleoperator
 
 from omniclone.collect.config_omniclone_teleop import TELEOP_TYPE, OmniCloneTeleopConfig
-from omniclone.collect import udp_source  # noqa: F401  (registers frame source "udp")
 from omniclone.collect.frame_sources import FrameSource, make_frame_source
 from omniclone.collect.layout import ACTION_NAMES, frame_to_command
 

@@ -143,7 +143,7 @@ def _serve(args: argparse.Namespace) -> int:
     from omniclone.unitree.config import UnitreeBackendConfig
     from omniclone.teleop.phase import PhaseLockConfig
     from omniclone.teleop.server import ServerConfig, TeleopServer
-    from omniclone.teleop.supervisor import SupervisorConfig
+    from omniclone.runtime.supervisor import SupervisorConfig
 
     listen = _endpoint(args.listen, "--listen")
     key = _key(args)

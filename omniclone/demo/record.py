@@ -17,6 +17,7 @@ from typing import Callable
 import numpy as np
 
 from omniclone.collect import OmniCloneG1, OmniCloneG1Config, OmniCloneTeleop, OmniCloneTeleopConfig
+from omniclone.teleop import udp_frame_source  # noqa: F401  (registers frame source "udp")
 from omniclone.embodiment.timing import POLICY_HZ
 
 REPO_ID = "omniclone/demo"

@@ -5,7 +5,7 @@ goes stale; `safe_hold` -> `tracking` when it is live again. Every change, and a
 `restart_ramp` (a new sender session), starts a ramp: `progress(now)` runs from 0 to 1 over the
 ramp's span (`engage` into tracking, `hold` into the safe hold) and is None once it is complete.
 What is blended, and how (smoothstep or linear, frames or commands), is the caller's:
-`teleop.supervisor.ReferenceSupervisor` (teleop serve, the UDP stream of omniclone_g1) and
+`runtime.supervisor.ReferenceSupervisor` (teleop serve, the UDP stream of omniclone_g1) and
 `collect.command_buffer.CommandBuffer` (omniclone_g1's LeRobot actions). Times are in whatever unit the
 caller uses for `now` and the spans (ns or s), consistently.
 """

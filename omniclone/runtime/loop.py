@@ -10,7 +10,7 @@
 
 so each stage in `TickRecord.stages_ns` times exactly what its name says. A failure of the
 reference, the controller or the limits holds the last targets (`ControllerErrorPolicy` decides
-when that becomes a fault). The reference provider is what makes a command: the teleop supervisor,
+when that becomes a fault). The reference provider is what makes a command: the reference supervisor (`runtime.supervisor`),
 the command buffer of `omniclone_g1`, the VLA chunk executor. A `Pacer` says when a tick is due
 (`rate.FixedRateClock`, `rate.SlewedClock`, or a caller-paced one). Observers get every tick's
 `TickRecord` (robot state, reference window, targets, mode, latency stages) after the write.

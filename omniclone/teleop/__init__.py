@@ -1,23 +1,18 @@
-"""Teleoperation: wire protocol, sender, receiver, FIFO / zero-order-hold frame buffer, clocks and latency accounting."""
+"""Teleoperation: wire protocol, sender, receiver, latency accounting and `teleop serve` (the FIFO / zero-order-hold
+frame buffer and the reference supervisor it feeds live in `omniclone.runtime`)."""
 
-from omniclone.teleop.buffer import BufferTick, FrameBuffer, FrameStamps
 from omniclone.teleop.receiver import Receiver, ReceiverConfig
 from omniclone.teleop.sender import Sender, stream
 from omniclone.teleop.server import ServerConfig, TeleopServer
-from omniclone.teleop.supervisor import SupervisorConfig
 from omniclone.teleop.wire import Packet, PacketMeta, WireError, decode, encode
 
 __all__ = [
-    "BufferTick",
-    "FrameBuffer",
-    "FrameStamps",
     "Packet",
     "PacketMeta",
     "Receiver",
     "ReceiverConfig",
     "Sender",
     "ServerConfig",
-    "SupervisorConfig",
     "TeleopServer",
     "WireError",
     "decode",

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from omniclone.teleop.buffer import FrameStamps
+from omniclone.runtime.frame_buffer import FrameStamps
 
 STAGES: tuple[str, ...] = ("retarget", "send", "network", "receive", "buffer", "policy", "pd_target")
 DERIVED: tuple[str, ...] = ("overhead", "end_to_end")

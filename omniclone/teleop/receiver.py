@@ -20,11 +20,11 @@ from dataclasses import dataclass, field
 
 from omniclone.teleop import sequence as seq
 from omniclone.teleop.address import DEFAULT_PORT, LOOPBACK_HOST, family_of, format_endpoint, is_loopback
-from omniclone.teleop.buffer import FrameBuffer, FrameStamps
+from omniclone.runtime.frame_buffer import FrameBuffer, FrameStamps
 from omniclone.runtime.clock import ClockMap, clock_domain_id, monotonic_ns, realtime_to_monotonic_ns
 from omniclone.runtime.rate import set_realtime_priority
 from omniclone.embodiment.frame_kinematics import FrameKinematics
-from omniclone.teleop.reference import estimate_velocities
+from omniclone.runtime.reference import estimate_velocities
 from omniclone.teleop.wire import REASONS, WireError, decode
 
 # Linux socket options for kernel receive timestamps (CLOCK_REALTIME, struct timespec); Python does not name them.

@@ -28,12 +28,12 @@ from omniclone.runtime.rate import DEFAULT_SPIN_S, FixedRateClock, frozen_heap, 
 from omniclone.runtime.report import StatusLog
 from omniclone.runtime.safety import TargetLimits
 from omniclone.teleop.address import format_endpoint
-from omniclone.teleop.buffer import DEFAULT_DEPTH, BufferTick, FrameBuffer
+from omniclone.runtime.frame_buffer import DEFAULT_DEPTH, BufferTick, FrameBuffer
 from omniclone.teleop.latency import LatencyStats
 from omniclone.teleop.phase import PhaseLock, PhaseLockConfig
 from omniclone.teleop.receiver import Receiver, ReceiverConfig
 from omniclone.teleop.stream_reference import StreamReference
-from omniclone.teleop.supervisor import ReferenceSupervisor, SupervisorConfig
+from omniclone.runtime.supervisor import ReferenceSupervisor, SupervisorConfig
 from omniclone.viz.live_view import LiveView
 
 

@@ -2,7 +2,7 @@
 
 Used by `teleop serve` (`server.TeleopReference` adds the phase lock and its log) and by
 `omniclone_g1` when `lerobot-record --teleop.source=udp` runs in the same process
-(`collect.udp_source`): both give the tracker the same window, the released frame and the FIFO's
+(`teleop.udp_frame_source`): both give the tracker the same window, the released frame and the FIFO's
 look-ahead, with the body positions the receiver computed (FK runs once, in the receiver).
 """
 
@@ -16,9 +16,9 @@ from omniclone.motion.frame import ReferenceFrame
 from omniclone.runtime.clock import monotonic_ns
 from omniclone.runtime.loop import TickRecord
 from omniclone.runtime.rate import Tick
-from omniclone.teleop.buffer import BufferTick, FrameBuffer
+from omniclone.runtime.frame_buffer import BufferTick, FrameBuffer
 from omniclone.teleop.receiver import Receiver
-from omniclone.teleop.supervisor import TRACKING, WAITING, ReferenceSupervisor, SupervisorConfig
+from omniclone.runtime.supervisor import TRACKING, WAITING, ReferenceSupervisor, SupervisorConfig
 
 
 class StreamReference:

@@ -47,7 +47,7 @@ from omniclone.embodiment import head as H
 from omniclone.embodiment.state import RobotState
 from omniclone.embodiment.timing import POLICY_DT
 from omniclone.motion.frame import ReferenceFrame
-from omniclone.teleop.reference import smoothstep
+from omniclone.runtime.reference import smoothstep
 from omniclone.vla.action_space import WAIST_QUAT, ActionSpace, command_plan_vector
 from omniclone.vla.fk_bridge import FKBridge, at_rest
 from omniclone.vla.validate import ChunkError, ChunkLimits, validate_chunk

@@ -8,6 +8,7 @@ from omniclone.collect import OmniCloneTeleop, OmniCloneTeleopConfig
 from omniclone.collect.frame_sources import FrameSourceError, MotionFileSource, make_frame_source
 from omniclone.collect.layout import parse_action
 from omniclone.motion import save_motion
+from omniclone.teleop import udp_frame_source  # noqa: F401  (registers frame source "udp")
 from tests.helpers import swaying_clip
 
 

@@ -9,14 +9,14 @@ import pytest
 from omniclone.collect.command_buffer import CommandBuffer
 from omniclone.collect.control_loop import ControlLoop, SampleQueue
 from omniclone.collect.frame_sources import live_source
-from omniclone.collect.udp_source import UdpFrameSource
+from omniclone.teleop.udp_frame_source import UdpFrameSource
 from omniclone.controller.base import JointReplayController
 from omniclone.controller.observations import observation_from_state, student_layout
 from omniclone.runtime.safety import TargetLimits
 from omniclone.runtime.sim_backend import SimBackend
 from omniclone.teleop.sender import Sender, stream
 from omniclone.teleop.sources import MotionSource
-from omniclone.teleop.supervisor import SupervisorConfig
+from omniclone.runtime.supervisor import SupervisorConfig
 from tests.helpers import swaying_clip
 from tests.teleop.pipeline import run_pipeline
 

@@ -14,7 +14,7 @@ from omniclone.runtime.loop import ControllerErrorPolicy, ControllerFault, LoopK
 from omniclone.runtime.rate import Tick
 from omniclone.runtime.safety import TargetLimits
 from omniclone.runtime.sim_backend import SimBackend
-from omniclone.teleop.reference import standing_frame
+from omniclone.runtime.reference import standing_frame
 
 SLOW_S = 0.006
 

@@ -14,7 +14,7 @@ from omniclone.runtime.sim_backend import SimBackend
 from omniclone.teleop.sender import SendReport, Sender, stream
 from omniclone.teleop.server import ServerConfig, TeleopServer
 from omniclone.teleop.sources import MotionSource
-from omniclone.teleop.supervisor import SupervisorConfig
+from omniclone.runtime.supervisor import SupervisorConfig
 from omniclone.teleop.wire import decode
 from tests.helpers import swaying_clip
 

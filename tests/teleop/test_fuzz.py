@@ -12,7 +12,7 @@ import pytest
 
 from omniclone.motion import save_motion
 from omniclone.teleop import sequence as seq
-from omniclone.teleop.buffer import FrameBuffer
+from omniclone.runtime.frame_buffer import FrameBuffer
 from omniclone.runtime.clock import clock_domain_id
 from omniclone.teleop.receiver import Receiver, ReceiverConfig
 from omniclone.teleop.wire import PacketMeta, encode

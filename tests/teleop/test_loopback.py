@@ -7,7 +7,7 @@ import pytest
 from omniclone.embodiment import DEFAULT_JOINT_POS
 from omniclone.runtime.safety import TargetLimits
 from omniclone.teleop.faults import FaultConfig
-from omniclone.teleop.supervisor import SAFE_HOLD, TRACKING, SupervisorConfig
+from omniclone.runtime.supervisor import SAFE_HOLD, TRACKING, SupervisorConfig
 from tests.teleop.pipeline import PERIOD_NS, run_pipeline
 
 pytestmark = pytest.mark.realtime  # wall-clock timing of a loop: runs alone, after the parallel part

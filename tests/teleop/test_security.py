@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-from omniclone.teleop.buffer import FrameBuffer
+from omniclone.runtime.frame_buffer import FrameBuffer
 from omniclone.teleop.receiver import Receiver, ReceiverConfig
 from omniclone.teleop.sender import Sender
 from tests.helpers import swaying_clip

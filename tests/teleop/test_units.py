@@ -8,10 +8,10 @@ import pytest
 from omniclone.embodiment import DEFAULT_JOINT_POS
 from omniclone.sim import G1Sim
 from omniclone.teleop import sequence as seq
-from omniclone.teleop.buffer import BufferTick, FrameBuffer, FrameStamps
+from omniclone.runtime.frame_buffer import BufferTick, FrameBuffer, FrameStamps
 from omniclone.runtime.clock import ClockMap, clock_domain_id
 from omniclone.runtime.rate import FixedRateClock
-from omniclone.teleop.supervisor import SAFE_HOLD, TRACKING, ReferenceSupervisor, SupervisorConfig
+from omniclone.runtime.supervisor import SAFE_HOLD, TRACKING, ReferenceSupervisor, SupervisorConfig
 from tests.helpers import swaying_clip
 
 MS = 1_000_000
@@ -124,7 +124,7 @@ def test_supervisor_ramps_in_goes_to_safe_hold_and_resumes():
     cfg = SupervisorConfig(stale_timeout_s=0.2, safe_hold="stand", ramp_s=0.1)
     sup = ReferenceSupervisor(cfg, state)
     frames = _frames(60)
-    from omniclone.teleop.buffer import BufferedFrame
+    from omniclone.runtime.frame_buffer import BufferedFrame
 
     def tick(i, fresh=True):
         return BufferTick(BufferedFrame(i, 1, frames[i], 0), fresh, 0, [], 0)

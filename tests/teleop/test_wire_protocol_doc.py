@@ -12,7 +12,7 @@ import pytest
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.teleop import wire
-from omniclone.teleop.buffer import FrameBuffer
+from omniclone.runtime.frame_buffer import FrameBuffer
 from omniclone.runtime.clock import clock_domain_id
 from omniclone.teleop.receiver import Receiver, ReceiverConfig
 

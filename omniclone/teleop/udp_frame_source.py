@@ -8,17 +8,21 @@ the operator's last heading, so a lost operator makes the robot stand rather tha
 
 Look-ahead: while the source runs, `omniclone_g1` connected in the same process (lerobot-record,
 lerobot-teleoperate) follows the stream itself (`live_source().follow`): its control loop takes each
-tick's frame and the FIFO's look-ahead through the teleop supervisor, exactly as `teleop serve` does,
+tick's frame and the FIFO's look-ahead through the reference supervisor (`runtime.supervisor`), exactly as `teleop serve` does,
 and the teleoperator's action is the reference that loop tracked. Otherwise (no robot following) the
 action is the newest due frame, held.
 
 Building the source binds its socket (a port in use fails here) and waits up to
 `first_frame_timeout_s` (default 10 s) for the first accepted frame; without one it says so in one
 line. `lerobot-record` builds it before it creates the dataset, so neither leaves a dataset root behind.
+
+Importing this module registers `udp` with `collect.frame_sources`; the `lerobot_robot_omniclone` plugin
+imports it, since `collect` imports nothing from `teleop`.
 """
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
@@ -27,15 +31,19 @@ from omniclone import rotations as rot
 from omniclone.collect.frame_sources import _LIVE, FrameSourceError, register_frame_source
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, NUM_JOINTS
 from omniclone.motion.frame import ReferenceFrame
+from omniclone.runtime.clock import monotonic_ns
+from omniclone.runtime.frame_buffer import FrameBuffer
+from omniclone.runtime.supervisor import SupervisorConfig
+from omniclone.teleop.address import format_endpoint, parse_endpoint
+from omniclone.teleop.keys import load_key
+from omniclone.teleop.receiver import Receiver, ReceiverConfig
+from omniclone.teleop.stream_reference import StreamReference
 
 
 class UdpFrameSource:
     """The teleop receiver's newest due frame, with a standing-pose fallback once the stream goes stale."""
 
     def __init__(self, listen: tuple[str, int], *, key: bytes | None, buffer: int, stale_timeout_s: float) -> None:
-        from omniclone.teleop.buffer import FrameBuffer
-        from omniclone.teleop.receiver import Receiver, ReceiverConfig
-
         self.buffer = FrameBuffer(depth=buffer)
         self.receiver = Receiver(ReceiverConfig(listen=listen, key=key), self.buffer)
         self.stale_timeout_ns = int(stale_timeout_s * 1e9)
@@ -58,10 +66,6 @@ class UdpFrameSource:
 
     def wait_first_frame(self, timeout_s: float) -> None:
         """Return once a frame has been accepted; FrameSourceError after `timeout_s` without one."""
-        import time
-
-        from omniclone.teleop.address import format_endpoint
-
         address = format_endpoint(self.open())
         end = time.monotonic() + timeout_s
         while self.receiver.last_accepted_ns is None:
@@ -86,17 +90,12 @@ class UdpFrameSource:
         self.follower = None
 
     def follow(self, ramp_s: float):
-        """A reference provider for a robot loop in this process: the FIFO through the teleop supervisor (with
+        """A reference provider for a robot loop in this process: the FIFO through the reference supervisor (`runtime.supervisor`) (with
         this source's stale timeout, the standing pose as safe hold, `ramp_s` blends); `latest` then reports what it tracks."""
-        from omniclone.teleop.stream_reference import StreamReference
-        from omniclone.teleop.supervisor import SupervisorConfig
-
         self.follower = StreamReference(self.buffer, self.receiver, SupervisorConfig(stale_timeout_s=self.stale_timeout_ns / 1e9, safe_hold="stand", ramp_s=ramp_s))
         return self.follower
 
     def latest(self) -> ReferenceFrame | None:
-        from omniclone.runtime.clock import monotonic_ns
-
         follower = self.follower
         if follower is not None:  # a robot loop releases the frames: report what it tracks
             return follower.tracked
@@ -126,9 +125,6 @@ def _standing(frame: ReferenceFrame) -> ReferenceFrame:
 
 
 def _udp_source(config: Any) -> UdpFrameSource:
-    from omniclone.teleop.address import parse_endpoint
-    from omniclone.teleop.keys import load_key
-
     try:
         listen = parse_endpoint(config.listen, what="teleop.listen")
         key = load_key(config.key_file)

@@ -1,4 +1,4 @@
-"""Operations on single reference frames the server needs: body poses by FK, velocity estimates, blends, a standing pose."""
+"""Operations on single reference frames the 50 Hz paths share (teleop serve, omniclone_g1, the VLA executor): body poses by FK, velocity estimates, blends, a standing pose."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""The FIFO frame buffer between the network and the 50 Hz loop: a fixed delay of f frames, zero-order hold.
+"""The FIFO frame buffer between the network and the 50 Hz loop: a fixed delay of f frames, zero-order hold
+(filled by the teleop receiver; its `BufferTick` is what `runtime.supervisor` reads).
 
 Frames enter in sequence order as they arrive. Each one becomes due (f - 1) control periods after
 the instant it was captured (mapped onto this clock along the fastest path), so the FIFO holds

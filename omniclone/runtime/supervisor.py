@@ -1,4 +1,5 @@
-"""What the controller is asked to track each tick: the live stream, a ramp into it, or the safe hold.
+"""What the controller is asked to track each tick: the live stream, a ramp into it, or the safe hold
+(the reference provider of `teleop serve`, the UDP stream and the motion file followed by `omniclone_g1`).
 
 Modes: `waiting` (no frame yet: hold the standing pose), `tracking` (the buffer's frames),
 `safe_hold` (no accepted packet for `stale_timeout_s`: ramp to the safe pose and stay there).
@@ -12,13 +13,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from omniclone.embodiment.frame_kinematics import FrameKinematics
 from omniclone.embodiment.state import RobotState
 from omniclone.motion.frame import ReferenceFrame
-from omniclone.teleop.buffer import BufferTick
-from omniclone.embodiment.frame_kinematics import FrameKinematics
-from omniclone.teleop.reference import blend, smoothstep, standing_frame
-
 from omniclone.runtime.engage import SAFE_HOLD, TRACKING, WAITING, Engagement
+from omniclone.runtime.frame_buffer import BufferTick
+from omniclone.runtime.reference import blend, smoothstep, standing_frame
 
 __all__ = ["SAFE_HOLD", "TRACKING", "WAITING", "ModeChange", "ReferenceSupervisor", "SupervisorConfig"]
 
