@@ -55,7 +55,7 @@ class LoadSampler:
 
 
 def serve(policy, seconds: float, realtime: bool) -> dict:
-    from omniclone.collect.controllers import make_controller
+    from omniclone.controller.spec import make_controller
     from omniclone.runtime.sim_backend import SimBackend
     from omniclone.vla.executor import ExecutorConfig
     from omniclone.vla.serve import ServeConfig, VLAServer

@@ -10,6 +10,7 @@ from omniclone.embodiment.timing import CAMERA_HZ
 from omniclone.unitree.config import UnitreeBackendConfig
 
 ROBOT_TYPE = "omniclone_g1"
+CONTROLLER_FLAGS = "omniclone_g1: robot."  # how controller errors name --robot.controller / --robot.checkpoint (`controller.spec`)
 EPISODE_RESETS: tuple[str, ...] = ("stand", "reference", "none")
 
 
@@ -69,11 +70,11 @@ class OmniCloneG1Config(RobotConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        from omniclone.collect.controllers import resolve_controller_spec
+        from omniclone.controller.spec import resolve_controller_spec
         from omniclone.collect.errors import RecordingConfigError
 
         try:
-            resolve_controller_spec(self.controller, self.checkpoint)
+            resolve_controller_spec(self.controller, self.checkpoint, where=CONTROLLER_FLAGS)
         except ValueError as exc:
             raise RecordingConfigError(str(exc)) from None
         if self.sim_clock not in ("wall", "lockstep"):

@@ -22,13 +22,13 @@ from lerobot.robots.robot import Robot
 from omniclone.collect import durable  # noqa: F401
 from omniclone.runtime.backend import BackendError, make_backend
 from omniclone.collect.command_buffer import CommandBuffer, HoldPolicy
-from omniclone.collect.config_omniclone_g1 import ROBOT_TYPE, OmniCloneG1Config
+from omniclone.collect.config_omniclone_g1 import CONTROLLER_FLAGS, ROBOT_TYPE, OmniCloneG1Config
 from omniclone.collect.control_loop import ControlLoop, SampleQueue, TickSample
-from omniclone.collect.controllers import make_controller
 from omniclone.collect.display import RecordView
 from omniclone.collect.errors import RecordingConfigError
 from omniclone.collect.frame_sources import live_source
 from omniclone.collect.layout import ACTION_NAMES, CAMERA_KEY, STATE_NAMES, parse_action, state_vector
+from omniclone.controller.spec import make_controller
 from omniclone.runtime.safety import TargetLimits
 from omniclone.embodiment import head as H
 from omniclone.embodiment.actuation import actuation_of
@@ -97,9 +97,9 @@ class OmniCloneG1(Robot):
         self.config = config
         _check_setup(config)
         try:
-            self.controller_name, self._controller = make_controller(config.controller, config.checkpoint)
+            self.controller_name, self._controller = make_controller(config.controller, config.checkpoint, where=CONTROLLER_FLAGS)
         except (ValueError, OSError) as exc:
-            raise RecordingConfigError(f"robot.controller={config.controller}, robot.checkpoint={config.checkpoint}: {exc}") from None
+            raise RecordingConfigError(str(exc)) from None
         durable.install(min_free_mb=config.min_free_disk_mb)
         self.cameras = {} if config.camera == "none" else {CAMERA_KEY: HeadCamera(config.camera_fps, H.HEAD_CAMERA_HEIGHT, H.HEAD_CAMERA_WIDTH)}
         self.display = RecordView(with_camera=bool(self.cameras)) if config.display_views else None

@@ -18,8 +18,8 @@ import pyarrow.parquet as pq
 
 from omniclone import rotations as rot
 from omniclone.collect.command_buffer import CommandBuffer, HoldPolicy
-from omniclone.collect.controllers import make_controller
 from omniclone.collect.layout import GROUPS, STATE_DIM, command_from_vector, state_vector
+from omniclone.controller.spec import make_controller
 from omniclone.runtime.safety import TargetLimits, Targets
 from omniclone.runtime.sim_backend import FALL_HEIGHT_M, FirstOrderHands
 from omniclone.embodiment.actuation import actuation_of
@@ -92,7 +92,7 @@ def replay_episode(root: str | Path, episode: int, *, controller: str = "auto", 
     actions, states, fps = read_episode(root, episode)
     if abs(fps * POLICY_DT - 1.0) > 1e-6:
         raise ReplayError(f"{root}: recorded at {fps:g} fps; omniclone_g1 replays at {1 / POLICY_DT:g} Hz only")
-    name, ctrl = make_controller(controller, checkpoint)
+    name, ctrl = make_controller(controller, checkpoint, where="--")
     j0, j1 = GROUPS["left_leg"][0], GROUPS["right_arm"][1]
     h0, h1 = GROUPS["left_hand"][0], GROUPS["right_hand"][1]
     w0, w1 = GROUPS["waist_orientation"]

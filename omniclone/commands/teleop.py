@@ -137,7 +137,7 @@ def _serve(args: argparse.Namespace) -> int:
 
     from omniclone.commands import CommandError
     from omniclone.teleop.address import format_endpoint, is_loopback, resolve_host
-    from omniclone.teleop.controllers import DEFAULT_CONTROLLER, make_controller, parse_options
+    from omniclone.controller.spec import DEFAULT_CONTROLLER, make_controller, parse_options
     from omniclone.teleop.receiver import ReceiverConfig
     from omniclone.runtime.backend import BackendConfig, BackendError, make_backend
     from omniclone.unitree.config import UnitreeBackendConfig
@@ -157,7 +157,10 @@ def _serve(args: argparse.Namespace) -> int:
             raise CommandError(f"{name} must be {'at least 1' if low == 1 else 'positive'}, got {value}")
     try:
         allowed = tuple(resolve_host(h, what="--allow") for h in args.allow) if args.allow else None
-        controller = make_controller(args.controller or DEFAULT_CONTROLLER, parse_options(args.controller_arg))
+        options = parse_options(args.controller_arg)
+        spec = args.controller or DEFAULT_CONTROLLER
+        policy = options.pop("policy", None) if spec.strip() == "tracker" else None  # the older form of tracker:FILE
+        _, controller = make_controller(spec, policy, options, where="--", file_flag="controller-arg policy")
         supervisor = SupervisorConfig(stale_timeout_s=args.stale_timeout, safe_hold=args.safe_hold, ramp_s=args.ramp)
     except ValueError as exc:
         raise CommandError(str(exc)) from None

@@ -148,14 +148,14 @@ def _serve(args: argparse.Namespace) -> int:
     if args.duration is not None and args.duration <= 0:
         raise CommandError(f"--duration must be positive, got {args.duration}")
     from omniclone.runtime.backend import BACKENDS, BackendConfig, BackendError, make_backend
-    from omniclone.collect.controllers import make_controller
+    from omniclone.controller.spec import make_controller
     from omniclone.unitree.config import UnitreeBackendConfig
     from omniclone.vla.serve import ServeConfig, VLAServer
 
     if args.robot not in BACKENDS:
         raise CommandError(f"--robot {args.robot!r}: expected one of {', '.join(sorted(BACKENDS))}")
     try:
-        controller_name, controller = make_controller(args.controller, args.tracker_checkpoint)
+        controller_name, controller = make_controller(args.controller, args.tracker_checkpoint, where="--", file_flag="tracker-checkpoint")
     except (ValueError, RuntimeError, OSError) as exc:  # unknown name, tracker runtime or checkpoint missing
         raise CommandError(str(exc)) from None
     token = args.api_token or os.environ.get(TOKEN_ENV)

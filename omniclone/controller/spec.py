@@ -11,6 +11,11 @@
 Options follow a `?` as key=value pairs joined by `&` (values that read as Python literals become them).
 Each controller carries its actuation model (`controller.actuation`), from which the runtime sets up
 its PD: see `omniclone.embodiment.actuation`.
+
+Every command that drives a robot (`teleop serve --controller`, `omniclone_g1 --robot.controller`,
+`vla-serve --controller`) picks its controller with `make_controller`: the grammar, the older names
+(`ALIASES`: `auto`, `tracker` for the shipped tracker, `joint_replay`) and an exported tracker given
+by its own flag (`--robot.checkpoint`, `--tracker-checkpoint`, teleop's `--controller-arg policy=FILE`).
 """
 
 from __future__ import annotations
@@ -28,6 +33,8 @@ KINDS: tuple[str, ...] = ("default", "hold", "replay", "tracker", "twist2", "hol
 NEEDS_FILE = frozenset({"tracker", "twist2", "holosoma"})
 OPTIONS: dict[str, frozenset[str] | None] = {"twist2": frozenset({"drift", "lookahead"}), "module": None}  # None: any
 GRAMMAR = "default, hold, replay, tracker:FILE.onnx, twist2:FILE.onnx[?drift=G], holosoma:FILE.onnx, module:package.module:Class"
+DEFAULT_CONTROLLER: str = "default"
+ALIASES: dict[str, str] = {"auto": "default", "tracker": "default", "joint_replay": "replay"}  # older names every command takes
 
 
 class ControllerSpecError(ValueError):
@@ -140,3 +147,41 @@ def _module_controller(spec: ControllerSpec, options: dict) -> Controller:
     if not isinstance(controller, Controller):
         raise ControllerSpecError(f"policy spec {spec.text!r} does not implement omniclone.controller.Controller (horizon, reset, act)")
     return controller
+
+
+def parse_options(pairs: list[str] | None) -> dict[str, object]:
+    """["key=value", ...] (a repeatable command-line flag) -> keyword arguments; values that read as Python literals become them."""
+    out: dict[str, object] = {}
+    for pair in pairs or []:
+        key, sep, value = pair.partition("=")
+        if not sep or not key.isidentifier():
+            raise ControllerSpecError(f"controller option {pair!r}: expected KEY=VALUE")
+        out[key] = _literal(value)
+    return out
+
+
+def resolve_controller_spec(text: str, tracker_file: str | None = None, *, where: str = "", file_flag: str = "checkpoint") -> ControllerSpec:
+    """The spec a command's controller flag names, with `ALIASES` and an exported tracker given by its own flag
+    (`file_flag`); errors start with `where` (e.g. "omniclone_g1: robot.") and name the flag."""
+    name = ALIASES.get(text.strip(), text.strip())
+    if tracker_file:
+        if name != "default":
+            raise ControllerSpecError(f"{where}{file_flag}={tracker_file!r} needs controller=tracker (or auto), not {text!r}")
+        if not Path(tracker_file).is_file():
+            raise ControllerSpecError(f"{where}{file_flag}={tracker_file}: no such file (an exported tracker .onnx)")
+        name = f"tracker:{tracker_file}"
+    try:
+        return parse_controller_spec(name)
+    except ControllerSpecError as exc:
+        raise ControllerSpecError(f"{where}controller: {exc}") from None
+
+
+def make_controller(text: str = DEFAULT_CONTROLLER, tracker_file: str | None = None, options: dict | None = None, *,
+                    where: str = "", file_flag: str = "checkpoint") -> tuple[str, Controller]:
+    """(spec name, controller) for a command's controller flags (`resolve_controller_spec`), built with `options` as
+    keyword arguments; ValueError (a `ControllerSpecError`) naming the spec when it cannot be built."""
+    spec = resolve_controller_spec(text, tracker_file, where=where, file_flag=file_flag)
+    try:
+        return spec.name, build_controller(spec, options)
+    except (ValueError, OSError) as exc:  # OSError: a policy file that is missing or unreadable
+        raise ControllerSpecError(f"{where}controller={text!r}: {exc}") from None

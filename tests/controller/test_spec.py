@@ -54,8 +54,14 @@ def test_built_controllers_carry_their_actuation(shared_data):
 
 
 def test_omniclone_g1_and_teleop_accept_the_grammar_and_the_old_names(shared_data):
-    from omniclone.collect.controllers import make_controller as robot_controller
-    from omniclone.teleop.controllers import make_controller as teleop_controller
+    from omniclone.collect.config_omniclone_g1 import CONTROLLER_FLAGS
+    from omniclone.controller.spec import make_controller
+
+    def robot_controller(name, checkpoint=None):  # as omniclone_g1 calls it
+        return make_controller(name, checkpoint, where=CONTROLLER_FLAGS)
+
+    def teleop_controller(spec):  # as teleop serve calls it
+        return make_controller(spec, where="--")[1]
 
     assert robot_controller("joint_replay")[0] == "replay" and robot_controller("auto")[0] == "default"
     assert robot_controller("hold")[0] == "hold"
