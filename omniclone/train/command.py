@@ -64,12 +64,27 @@ class _LibraryArrays:
         self.clip_names = [c.name for c in clips]
 
 
+# mjlab's MotionCommand.__init__ state that this command replaces, with what replaces it (its adaptive sampling
+# over one motion file, whose methods this command overrides); tests/train/test_command_init.py checks the list.
+REPLACED_MOTION_COMMAND_STATE: dict[str, str] = {
+    "bin_count": "bins, omniclone.train.sampling's per-clip 1 s bins",
+    "bin_failed_count": "failure_ema",
+    "_current_bin_failed": "_failed_bins_this_step",
+    "kernel": "no smoothing kernel: failure_ema per bin",
+}
+
+
 class MotionLibraryCommand(MotionCommand):
     """Reference motion for each env, drawn from a motion library (see the module docstring)."""
 
     cfg: "MotionLibraryCommandCfg"
 
     def __init__(self, cfg: "MotionLibraryCommandCfg", env: "ManagerBasedRlEnv") -> None:
+        # Not MotionCommand.__init__: it loads `cfg.motion_file` as one npz (`MotionLoader`), where this command
+        # loads a recipe or motion file as a library of clips, and it sets up mjlab's adaptive sampling and its
+        # metrics, which this command replaces (REPLACED_MOTION_COMMAND_STATE). So the rest of the parent's state
+        # is set here, attribute by attribute; tests/train/test_command_init.py reads mjlab's source and fails,
+        # naming the attribute and mjlab's version, when the parent sets or reads one that is not.
         CommandTerm.__init__(self, cfg, env)
         self.robot = env.scene[cfg.entity_name]
         self.robot_anchor_body_index = self.robot.body_names.index(cfg.anchor_body_name)
