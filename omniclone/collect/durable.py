@@ -52,6 +52,22 @@ from omniclone.runtime.rate import current_scheduling, restore_scheduling
 
 logger = logging.getLogger(__name__)
 
+# The LeRobot internals this module relies on, written for lerobot 0.6.1: attributes of `DatasetWriter` and
+# `LeRobotDatasetMetadata`, and the module-level metadata writers it stages. tests/collect/test_lerobot_internals.py
+# fails, naming the attribute and LeRobot's version, when one of them is gone.
+LEROBOT_VERSION = "0.6.1"
+WRITER_INTERNALS: tuple[str, ...] = ("_meta", "_root", "_latest_episode", "_recorded_frames", "_batch_encoding_size",
+                                     "_rgb_encoder", "save_episode", "clear_episode_buffer", "_save_episode_data")
+METADATA_INTERNALS: tuple[str, ...] = ("_flush_metadata_buffer", "_pq_writer", "_metadata_buffer", "_metadata_buffer_size", "root",
+                                       "info", "episodes", "chunks_size", "data_path", "image_keys", "video_keys", "features",
+                                       "total_episodes", "robot_type")
+METADATA_WRITERS: tuple[tuple[Any, str, str], ...] = (
+    (_lr_meta, "write_info", INFO_PATH),
+    (_lr_meta, "write_stats", STATS_PATH),
+    (_lr_meta, "write_tasks", DEFAULT_TASKS_PATH),
+    (_lr_writer, "write_info", INFO_PATH),
+)
+
 STAGING_DIR = ".omniclone-staging"
 MODALITY_PATH = "meta/modality.json"
 _NEVER_FLUSH = 1 << 30
@@ -191,12 +207,7 @@ def _staged(write, relpath: str):
 
 
 def _hook_metadata_writers() -> None:
-    for module, name, rel in (
-        (_lr_meta, "write_info", INFO_PATH),
-        (_lr_meta, "write_stats", STATS_PATH),
-        (_lr_meta, "write_tasks", DEFAULT_TASKS_PATH),
-        (_lr_writer, "write_info", INFO_PATH),
-    ):
+    for module, name, rel in METADATA_WRITERS:
         current = getattr(module, name)
         if not getattr(current, "_omniclone_staged", False):
             setattr(module, name, _staged(current, rel))
@@ -372,5 +383,6 @@ def install(min_free_mb: float = 1024.0) -> None:
 
     create._omniclone = True
     resume._omniclone = True
+    create.__wrapped__, resume.__wrapped__ = original_create, original_resume  # their signatures stay LeRobot's
     LeRobotDataset.create = classmethod(create)
     LeRobotDataset.resume = classmethod(resume)
