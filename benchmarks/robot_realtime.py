@@ -34,7 +34,9 @@ def session(seconds: float, episodes: int, root: Path | None, caller: bool = Tru
     from lerobot.scripts.lerobot_record import record_loop
     from lerobot.utils.feature_utils import hw_to_dataset_features
 
-    from omniclone.collect import OmniCloneG1, OmniCloneG1Config, OmniCloneTeleop, OmniCloneTeleopConfig
+    from omniclone.collect import OmniCloneG1, OmniCloneG1Config, OmniCloneTeleop, OmniCloneTeleopConfig, durable
+
+    durable.install()  # what lerobot-record's plugin import installs
 
     robot = OmniCloneG1(OmniCloneG1Config(min_free_disk_mb=100, camera_process=camera_process))
     teleop = OmniCloneTeleop(OmniCloneTeleopConfig())

@@ -17,7 +17,10 @@ a recorder killed with SIGKILL therefore loses every episode of the session. For
 So a kill at any moment — mid-episode or mid-save — leaves every earlier episode loadable by
 `LeRobotDataset`. It also checks the storage before recording starts (root writable, enough free
 space, fps equal to the 50 Hz control rate) and writes `meta/modality.json` (GR00T layout). `install()` hooks `LeRobotDataset.create` and
-`LeRobotDataset.resume`, which is how `lerobot-record` gets all of this: `OmniCloneG1()` installs it.
+`LeRobotDataset.resume`. The record entry points install it, never the robot: `lerobot-record` through the
+`lerobot_robot_omniclone` plugin, which LeRobot's CLIs import before they parse their arguments; `omniclone demo`
+and the benchmarks call `install()` themselves, and so must a script of yours that records `omniclone_g1` with
+LeRobot's `record_loop` (the robot warns at connect when it is not installed: its episode resets ride on it).
 Datasets of other robots are not touched.
 """
 
@@ -348,10 +351,20 @@ def make_durable(dataset: LeRobotDataset) -> LeRobotDataset:
 _settings = {"min_free_mb": 1024.0}
 
 
-def install(min_free_mb: float = 1024.0) -> None:
-    """Hook `LeRobotDataset.create/resume`: `omniclone_g1` datasets get storage checks and atomic episodes."""
+def set_min_free_mb(min_free_mb: float) -> None:
+    """The free space an `omniclone_g1` dataset's file system must have when it is created (robot.min_free_disk_mb)."""
     _settings["min_free_mb"] = float(min_free_mb)
-    if getattr(LeRobotDataset.create, "_omniclone", False):
+
+
+def installed() -> bool:
+    return bool(getattr(LeRobotDataset.create, "_omniclone", False))
+
+
+def install(min_free_mb: float | None = None) -> None:
+    """Hook `LeRobotDataset.create/resume`: `omniclone_g1` datasets get storage checks and atomic episodes."""
+    if min_free_mb is not None:
+        set_min_free_mb(min_free_mb)
+    if installed():
         return
     original_create = LeRobotDataset.create.__func__
     original_resume = LeRobotDataset.resume.__func__

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from lerobot.robots.robot import Robot
 
-from omniclone.collect import durable  # noqa: F401
+from omniclone.collect import durable
 from omniclone.runtime.backend import BackendError, make_backend
 from omniclone.collect.command_buffer import CommandBuffer, HoldPolicy
 from omniclone.collect.config_omniclone_g1 import CONTROLLER_FLAGS, ROBOT_TYPE, OmniCloneG1Config
@@ -100,7 +100,7 @@ class OmniCloneG1(Robot):
             self.controller_name, self._controller = make_controller(config.controller, config.checkpoint, where=CONTROLLER_FLAGS)
         except (ValueError, OSError) as exc:
             raise RecordingConfigError(str(exc)) from None
-        durable.install(min_free_mb=config.min_free_disk_mb)
+        durable.set_min_free_mb(config.min_free_disk_mb)  # for the dataset the record entry point creates (durable.install)
         self.cameras = {} if config.camera == "none" else {CAMERA_KEY: HeadCamera(config.camera_fps, H.HEAD_CAMERA_HEIGHT, H.HEAD_CAMERA_WIDTH)}
         self.display = RecordView(with_camera=bool(self.cameras)) if config.display_views else None
         self.backend = None
@@ -160,6 +160,10 @@ class OmniCloneG1(Robot):
         self.loop.start()
         if cfg.episode_reset != "none" and hasattr(self.backend, "reset_pose"):
             durable.EPISODE_LISTENERS.append(self.reset_episode)
+            if not durable.installed():
+                logger.warning("%s: crash-safe recording is not installed, so episodes will not reset (episode_reset=%s): "
+                               "import lerobot_robot_omniclone or call omniclone.collect.durable.install() before creating the "
+                               "dataset", self, cfg.episode_reset)
         logger.info("%s connected: backend=%s controller=%s camera=%s", self, cfg.backend, self.controller_name, cfg.camera)
 
     @property

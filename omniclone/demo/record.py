@@ -16,7 +16,7 @@ from typing import Callable
 
 import numpy as np
 
-from omniclone.collect import OmniCloneG1, OmniCloneG1Config, OmniCloneTeleop, OmniCloneTeleopConfig
+from omniclone.collect import OmniCloneG1, OmniCloneG1Config, OmniCloneTeleop, OmniCloneTeleopConfig, durable
 from omniclone.teleop import udp_frame_source  # noqa: F401  (registers frame source "udp")
 from omniclone.embodiment.timing import POLICY_HZ
 
@@ -117,6 +117,7 @@ def record_episodes(clip_path: Path, root: Path, *, episodes: int, seconds: floa
                 if time.monotonic() > deadline:
                     raise RecordingError(f"no teleop frame arrived on 127.0.0.1:{port} within {FIRST_FRAME_TIMEOUT_S:g} s") from None
                 time.sleep(0.02)
+        durable.install()  # crash-safe episodes and the robot's episode resets, as lerobot-record gets them
         dataset = LeRobotDataset.create(REPO_ID, int(POLICY_HZ), features, root=root, robot_type=robot.name,
                                         streaming_encoding=True, encoder_threads=1,
                                         rgb_encoder=RGBEncoderConfig(vcodec="h264", preset="ultrafast"))

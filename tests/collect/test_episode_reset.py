@@ -4,6 +4,7 @@
 import time
 
 import numpy as np
+import lerobot_robot_omniclone  # noqa: F401  (installs crash-safe recording, as lerobot-record does)
 import pytest
 
 from omniclone import rotations as rot

@@ -5,6 +5,7 @@ blends of a 30 Hz camera at exactly 50 Hz."""
 import time
 
 import numpy as np
+import lerobot_robot_omniclone  # noqa: F401  (installs crash-safe recording, as lerobot-record does)
 import pytest
 
 from omniclone.collect import OmniCloneG1, OmniCloneG1Config, OmniCloneTeleop, OmniCloneTeleopConfig

@@ -4,6 +4,7 @@ drives a (simulated) G1 through Unitree's topics exactly as it drives the embedd
 import time
 
 import numpy as np
+import lerobot_robot_omniclone  # noqa: F401  (installs crash-safe recording, as lerobot-record does)
 import pytest
 
 from omniclone.collect import OmniCloneG1, OmniCloneG1Config
