@@ -29,7 +29,7 @@ def open_view(args: argparse.Namespace, application: str, loop_priority: int = 0
     `loop_priority`: the loop's SCHED_FIFO priority (0: normal); the view's logging thread then runs two below it."""
     if not (args.view or args.view_save):
         return None
-    from omniclone.cli import CommandError
+    from omniclone.commands import CommandError
     from omniclone.viz.live_view import LiveView, LiveViewConfig
     from omniclone.viz.viewer import ViewerError
 
