@@ -41,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from omniclone.collect.commands import CommandBuffer
+from omniclone.collect.command_buffer import CommandBuffer
 from omniclone.collect.layout import Command, frame_to_command
 from omniclone.controller.base import Controller
 from omniclone.embodiment.state import RobotState
@@ -194,7 +194,7 @@ class CommandReference:
 
 
 class FollowedReference:
-    """Another provider (a live teleop stream, `udp_source.follow`) in the place of the command buffer; samples carry its reference as the command."""
+    """Another provider (a live teleop stream, `teleop.udp_frame_source.follow`) in the place of the command buffer; samples carry its reference as the command."""
 
     def __init__(self, loop: ControlLoop, inner) -> None:
         self.loop = loop

@@ -17,7 +17,10 @@ a recorder killed with SIGKILL therefore loses every episode of the session. For
 So a kill at any moment — mid-episode or mid-save — leaves every earlier episode loadable by
 `LeRobotDataset`. It also checks the storage before recording starts (root writable, enough free
 space, fps equal to the 50 Hz control rate) and writes `meta/modality.json` (GR00T layout). `install()` hooks `LeRobotDataset.create` and
-`LeRobotDataset.resume`, which is how `lerobot-record` gets all of this: `OmniCloneG1()` installs it.
+`LeRobotDataset.resume`. The record entry points install it, never the robot: `lerobot-record` through the
+`lerobot_robot_omniclone` plugin, which LeRobot's CLIs import before they parse their arguments; `omniclone demo`
+and the benchmarks call `install()` themselves, and so must a script of yours that records `omniclone_g1` with
+LeRobot's `record_loop` (the robot warns at connect when it is not installed: its episode resets ride on it).
 Datasets of other robots are not touched.
 """
 
@@ -51,6 +54,22 @@ from omniclone.embodiment.timing import POLICY_HZ
 from omniclone.runtime.rate import current_scheduling, restore_scheduling
 
 logger = logging.getLogger(__name__)
+
+# The LeRobot internals this module relies on, written for lerobot 0.6.1: attributes of `DatasetWriter` and
+# `LeRobotDatasetMetadata`, and the module-level metadata writers it stages. tests/collect/test_lerobot_internals.py
+# fails, naming the attribute and LeRobot's version, when one of them is gone.
+LEROBOT_VERSION = "0.6.1"
+WRITER_INTERNALS: tuple[str, ...] = ("_meta", "_root", "_latest_episode", "_recorded_frames", "_batch_encoding_size",
+                                     "_rgb_encoder", "save_episode", "clear_episode_buffer", "_save_episode_data")
+METADATA_INTERNALS: tuple[str, ...] = ("_flush_metadata_buffer", "_pq_writer", "_metadata_buffer", "_metadata_buffer_size", "root",
+                                       "info", "episodes", "chunks_size", "data_path", "image_keys", "video_keys", "features",
+                                       "total_episodes", "robot_type")
+METADATA_WRITERS: tuple[tuple[Any, str, str], ...] = (
+    (_lr_meta, "write_info", INFO_PATH),
+    (_lr_meta, "write_stats", STATS_PATH),
+    (_lr_meta, "write_tasks", DEFAULT_TASKS_PATH),
+    (_lr_writer, "write_info", INFO_PATH),
+)
 
 STAGING_DIR = ".omniclone-staging"
 MODALITY_PATH = "meta/modality.json"
@@ -191,12 +210,7 @@ def _staged(write, relpath: str):
 
 
 def _hook_metadata_writers() -> None:
-    for module, name, rel in (
-        (_lr_meta, "write_info", INFO_PATH),
-        (_lr_meta, "write_stats", STATS_PATH),
-        (_lr_meta, "write_tasks", DEFAULT_TASKS_PATH),
-        (_lr_writer, "write_info", INFO_PATH),
-    ):
+    for module, name, rel in METADATA_WRITERS:
         current = getattr(module, name)
         if not getattr(current, "_omniclone_staged", False):
             setattr(module, name, _staged(current, rel))
@@ -337,10 +351,20 @@ def make_durable(dataset: LeRobotDataset) -> LeRobotDataset:
 _settings = {"min_free_mb": 1024.0}
 
 
-def install(min_free_mb: float = 1024.0) -> None:
-    """Hook `LeRobotDataset.create/resume`: `omniclone_g1` datasets get storage checks and atomic episodes."""
+def set_min_free_mb(min_free_mb: float) -> None:
+    """The free space an `omniclone_g1` dataset's file system must have when it is created (robot.min_free_disk_mb)."""
     _settings["min_free_mb"] = float(min_free_mb)
-    if getattr(LeRobotDataset.create, "_omniclone", False):
+
+
+def installed() -> bool:
+    return bool(getattr(LeRobotDataset.create, "_omniclone", False))
+
+
+def install(min_free_mb: float | None = None) -> None:
+    """Hook `LeRobotDataset.create/resume`: `omniclone_g1` datasets get storage checks and atomic episodes."""
+    if min_free_mb is not None:
+        set_min_free_mb(min_free_mb)
+    if installed():
         return
     original_create = LeRobotDataset.create.__func__
     original_resume = LeRobotDataset.resume.__func__
@@ -372,5 +396,6 @@ def install(min_free_mb: float = 1024.0) -> None:
 
     create._omniclone = True
     resume._omniclone = True
+    create.__wrapped__, resume.__wrapped__ = original_create, original_resume  # their signatures stay LeRobot's
     LeRobotDataset.create = classmethod(create)
     LeRobotDataset.resume = classmethod(resume)
