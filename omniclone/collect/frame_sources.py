@@ -147,5 +147,7 @@ def register_frame_source(name: str, factory: Callable[[Any], FrameSource]) -> N
 
 def make_frame_source(config: Any) -> FrameSource:
     if config.source not in FRAME_SOURCES:
-        raise FrameSourceError(f"teleop.source must be one of {sorted(FRAME_SOURCES)}, got {config.source!r}")
+        hint = ("; the UDP source registers itself when omniclone.teleop.udp_frame_source is imported (the LeRobot plugin "
+                "lerobot_robot_omniclone does that)") if config.source == "udp" else ""
+        raise FrameSourceError(f"teleop.source must be one of {sorted(FRAME_SOURCES)}, got {config.source!r}{hint}")
     return FRAME_SOURCES[config.source](config)

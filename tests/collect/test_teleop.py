@@ -5,7 +5,7 @@ import pytest
 
 from omniclone import rotations as rot
 from omniclone.collect import OmniCloneTeleop, OmniCloneTeleopConfig
-from omniclone.collect.frame_sources import FrameSourceError, MotionFileSource, make_frame_source
+from omniclone.collect.frame_sources import FrameSourceError, MotionFileSource, live_source, make_frame_source
 from omniclone.collect.layout import parse_action
 from omniclone.motion import save_motion
 from omniclone.teleop import udp_frame_source  # noqa: F401  (registers frame source "udp")
@@ -26,14 +26,18 @@ def test_motion_source_plays_in_real_time_and_loops_with_heading():
     src = MotionFileSource(clip, loop=True, speed=1.0, clock=clock)
     assert src.latest() is None
     src.start()
-    clock.t += 0.5
-    f = src.latest()
-    np.testing.assert_allclose(f.joint_pos, clip.frame_at(0.5).joint_pos)
-    assert rot.quat_yaw(f.root_quat) == pytest.approx(0.3 * 0.5, abs=1e-6)  # heading relative to the clip's start
-    clock.t += 2.0  # 2.5 s: second pass, 0.5 s in, one pass of heading (0.6 rad) ahead
-    f = src.latest()
-    np.testing.assert_allclose(f.joint_pos, clip.frame_at(0.5).joint_pos)
-    assert rot.quat_yaw(f.root_quat) == pytest.approx(0.6 + 0.15, abs=1e-6)
+    try:
+        clock.t += 0.5
+        f = src.latest()
+        np.testing.assert_allclose(f.joint_pos, clip.frame_at(0.5).joint_pos)
+        assert rot.quat_yaw(f.root_quat) == pytest.approx(0.3 * 0.5, abs=1e-6)  # heading relative to the clip's start
+        clock.t += 2.0  # 2.5 s: second pass, 0.5 s in, one pass of heading (0.6 rad) ahead
+        f = src.latest()
+        np.testing.assert_allclose(f.joint_pos, clip.frame_at(0.5).joint_pos)
+        assert rot.quat_yaw(f.root_quat) == pytest.approx(0.6 + 0.15, abs=1e-6)
+    finally:
+        src.stop()  # a started source stays registered for robot loops in this process (live_source) until stopped
+    assert live_source() is None
 
 
 def test_teleop_actions_are_valid_robot_commands(tmp_path):
@@ -62,6 +66,17 @@ def test_frame_source_errors_are_clear(tmp_path):
         make_frame_source(OmniCloneTeleopConfig(source="carrier-pigeon"))
     with pytest.raises(ValueError, match="speed"):
         OmniCloneTeleopConfig(speed=0)
+
+
+def test_udp_source_without_its_registration_says_what_registers_it():
+    import subprocess
+    import sys
+
+    code = ("from omniclone.collect import OmniCloneTeleopConfig\n"
+            "from omniclone.collect.frame_sources import make_frame_source\n"
+            "make_frame_source(OmniCloneTeleopConfig(source='udp'))")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.returncode != 0 and "omniclone.teleop.udp_frame_source is imported" in result.stderr, result.stderr[-1500:]
 
 
 def test_udp_source_delivers_sent_frames_and_stands_when_the_stream_stops():
