@@ -72,14 +72,17 @@ def test_vla_train_runs_lerobot_train_on_a_floored_view_and_names_the_checkpoint
     assert (trained["out"] / "dataset" / "videos").is_symlink() and (trained["out"] / "dataset" / "data").is_symlink()
 
 
-def test_vla_serve_runs_the_trained_act_for_five_seconds_in_g1sim(trained, recorded, tmp_path, monkeypatch, capsys):
+SERVE_S = 8  # an inference takes 1-3 s here (more while the other test worker is busy): enough for two chunks
+
+
+def test_vla_serve_runs_the_trained_act_for_eight_seconds_in_g1sim(trained, recorded, tmp_path, monkeypatch, capsys):
     from omniclone.cli import main
 
     for key, value in offline_env(recorded["home"]).items():
         if key.startswith(("HF_", "TRANSFORMERS")):
             monkeypatch.setenv(key, value)
     log = tmp_path / "serve.jsonl"
-    code = main(["vla-serve", "--policy", str(trained["model"]), "--chunk", str(CHUNK), "--exec", "8", "--duration", "5",
+    code = main(["vla-serve", "--policy", str(trained["model"]), "--chunk", str(CHUNK), "--exec", "8", "--duration", str(SERVE_S),
                  "--task", "stand and turn in place", "--log", str(log), "--quiet"])
     captured = capsys.readouterr()
     assert code == 0, captured.err[-3000:]
@@ -89,7 +92,7 @@ def test_vla_serve_runs_the_trained_act_for_five_seconds_in_g1sim(trained, recor
     with pytest.raises(ProcessLookupError):  # the policy process ended (and was reaped) with the session
         os.kill(child, 0)
     assert report["action_columns"] == 47
-    assert 240 <= report["ticks"] + report["skipped_deadlines"] <= 252
+    assert SERVE_S * 50 - 10 <= report["ticks"] + report["skipped_deadlines"] <= SERVE_S * 50 + 2
     assert report["chunks_received"] >= 2 and report["chunks_executed"] >= 1, report
     assert report["inference_errors"] == report["chunks_invalid"] == report["controller_errors"] == 0
     assert report["executed_steps"] > 0 and report["inference_latency_ms_p50"] > 100  # a real network on a CPU
