@@ -135,6 +135,7 @@ def main() -> None:
     best, best_mj = max(r for r, _ in ours.values()), max(mj.values())
     policy = "TWIST2 (batched onnxruntime, 1 thread)" if twist2 else "none (zero actions; ../shared/data absent)"
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    rollout_vs_pool = bounds["mujoco.rollout (persistent threads)"] / bounds["pool of MjData (this back-end)"]
     body = (
         "| back-end | env steps/s | per batched step | goal >= 3,000 |\n|---|---:|---|---|\n" + "\n".join(rows)
         + f"\n\nA full env step of the MuJoCo C back-end: physics (4 x 5 ms substeps, per-env randomised models, threads), "
@@ -142,9 +143,10 @@ def main() -> None:
         f"random joint torques, pushes, terminations and resets. Best: **{best:.0f}** env steps/s, {best / best_mj:.1f}x mjlab's best "
         f"CPU figure in the same run. The physics alone, on the same randomised models, bounds what any full env step can reach "
         f"on this machine: {max(bounds.values()):.0f} env steps/s at best; the full step reaches "
-        f"{100 * ours[BOUND_ENVS][0] / max(bounds.values()):.0f} % of it at {BOUND_ENVS} envs. A pool of MjData was chosen over "
-        f"mujoco.rollout by this measurement (rollout also needs a second pass for the after-step kinematics the "
-        f"observations read). Machine load average at the end (1, 5, 15 min): {load}; other jobs share the 2 cores."
+        f"{100 * ours[BOUND_ENVS][0] / max(bounds.values()):.0f} % of it at {BOUND_ENVS} envs. The back-end steps a pool of MjData; "
+        f"mujoco.rollout steps the same physics {rollout_vs_pool:.2f}x as fast here (a rollout-based back-end would also need a "
+        f"second pass for the after-step kinematics the observations read). "
+        f"Machine load average at the end (1, 5, 15 min): {load}; other jobs share the 2 cores."
     )
     write_section("mujoco_backend_throughput", "Tracker training back-ends on the CPU: MuJoCo C vs mjlab", body)
 
