@@ -71,6 +71,14 @@ def live_source():
     return _LIVE[-1] if _LIVE else None
 
 
+def set_live(source, playing: bool) -> None:
+    """Register a started source for robot loops in this process (`live_source`), or withdraw a stopped one."""
+    if playing and source not in _LIVE:
+        _LIVE.append(source)
+    elif not playing and source in _LIVE:
+        _LIVE.remove(source)
+
+
 class MotionFileSource:
     """A clip played in real time (wall clock since `start()`), optionally looped and sped up (a robot loop
     following it plays the clip retimed by `speed` on its own clock)."""
@@ -89,13 +97,11 @@ class MotionFileSource:
 
     def start(self) -> None:
         self._t0 = self._clock()
-        if self not in _LIVE:
-            _LIVE.append(self)
+        set_live(self, True)
 
     def stop(self) -> None:
         self._t0 = None
-        if self in _LIVE:
-            _LIVE.remove(self)
+        set_live(self, False)
         self.follower = None
 
     def follow(self, ramp_s: float):

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from omniclone import rotations as rot
-from omniclone.collect.frame_sources import _LIVE, FrameSourceError, register_frame_source
+from omniclone.collect.frame_sources import FrameSourceError, register_frame_source, set_live
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, NUM_JOINTS
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.runtime.clock import monotonic_ns
@@ -61,7 +61,7 @@ class UdpFrameSource:
                 raise FrameSourceError(f"teleop.listen: {exc}") from None
             self.receiver.start()
             self._running = True
-            _LIVE.append(self)
+            set_live(self, True)
         return self.receiver.address
 
     def wait_first_frame(self, timeout_s: float) -> None:
@@ -85,8 +85,7 @@ class UdpFrameSource:
     def stop(self) -> None:
         self.receiver.stop()
         self._running = False
-        if self in _LIVE:
-            _LIVE.remove(self)
+        set_live(self, False)
         self.follower = None
 
     def follow(self, ramp_s: float):
