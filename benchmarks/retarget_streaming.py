@@ -134,7 +134,8 @@ def main() -> None:
             f"**{max(offline):,.0f} frames/s** best {verdict(max(offline), FPS_GOAL)}, {float(np.median(offline)):,.0f} median "
             f"(streaming, best run: {views['best run, CPU time']['fps']:,.0f}).",
             "",
-            "For scale (the issue's figures for the best-known open retargeter on this machine, LAFAN1-skeleton BVH): "
+            "For scale (the issue's figures for the best-known open retargeter, LAFAN1-skeleton BVH, measured on the 2-core "
+            "Intel Xeon @ 2.00GHz of earlier sessions): "
             "47-61 frames/s on one core, p99 36-49 ms per frame.",
         ]
     )

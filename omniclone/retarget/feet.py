@@ -13,6 +13,7 @@ import numpy as np
 
 from omniclone import rotations as rot
 from omniclone.embodiment.bodies import FOOT_GEOM_PATTERN
+from omniclone.retarget.link_poses import g1_mj_model
 
 
 @dataclass(frozen=True)
@@ -32,7 +33,7 @@ def sole_geometry() -> SoleGeometry:
 
     from omniclone.embodiment.assets import g1_mjcf_path
 
-    model = mujoco.MjModel.from_xml_path(str(g1_mjcf_path()))
+    model = g1_mj_model()
     centres, radii = [], []
     for g in range(model.ngeom):
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
@@ -54,7 +55,8 @@ def lowest_sole_points(foot_pos: np.ndarray, foot_quat: np.ndarray) -> np.ndarra
     sole = sole_geometry()
     c = sole.centres  # (n, 3)
     # z row of each rotation matrix, then z of every sphere centre
-    w, x, y, z = np.moveaxis(foot_quat, -1, 0)
+    q = np.asarray(foot_quat)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     row_z = np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1)
     heights = foot_pos[..., 2:3] + row_z @ c.T
     return heights.min(axis=-1) - sole.radius

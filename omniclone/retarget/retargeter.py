@@ -26,11 +26,21 @@ from omniclone.retarget.feet import ContactThresholds, lowest_sole_points
 from omniclone.retarget.human import HumanFrame, HumanMotion
 from omniclone.retarget.ik import FrameTask, G1IK, IKConfig, IKState
 from omniclone.retarget.skeleton import KP, NUM_KEYPOINTS, REQUIRED_KEYPOINTS, HumanSkeleton, get_skeleton
-from omniclone.retarget.targets import FootConfig, Targets, TargetBuilder
+from omniclone.retarget.targets import FootConfig, Targets, TargetBuilder, sole_on_floor
 
 _FEET_IDX = np.array([BODY_INDEX[f] for f in FEET])
 _ROOT = BODY_INDEX[ROOT_BODY]
-_BODIES = list(BODY_NAMES)
+_REQUIRED = np.array([KP[r] for r in REQUIRED_KEYPOINTS])
+
+
+def _times_conj_table() -> np.ndarray:
+    """(16, 4): a * conj(b) for w x y z quaternions as one product, the outer products a_i b_j (..., 16) times this
+    (the product is bilinear: row 4 i + j is e_i * conj(e_j), from `rotations.quat_mul` itself)."""
+    e = np.eye(4)
+    return rot.quat_mul(e[:, None, :], rot.quat_conj(e)[None, :, :]).reshape(16, 4)
+
+
+_TIMES_CONJ = _times_conj_table()
 # What each limb target may move. The shoulders follow the trunk (the waist); an elbow or a wrist the waist and
 # its own arm's joints; a knee only its own leg's. The root answers to the pelvis target and to the feet
 # alone, so a hand or a knee the limb cannot reach this frame (a joint at its speed bound, a human reach
@@ -104,9 +114,25 @@ def floor_shift(sole: np.ndarray, contact: np.ndarray) -> np.ndarray:
 
     `sole` (..., 2): each foot's lowest sole point above the floor; `contact` (..., 2) the feet's contact weights.
     """
+    if np.ndim(sole) == 1 and len(sole) == 2:  # one frame (streaming): plain floats, cheaper than numpy's calls
+        (s0, s1), (c0, c1) = np.asarray(sole).tolist(), np.asarray(contact).tolist()
+        planted = [s for s, c in ((s0, c0), (s1, c1)) if c > 0.5]
+        return np.float64(max(-min(planted) if planted else 0.0, -min(s0, s1)))
     planted = contact > 0.5
     dz = np.where(planted.any(axis=-1), -np.min(np.where(planted, sole, np.inf), axis=-1), 0.0)
     return np.maximum(dz, -np.min(sole, axis=-1))
+
+
+def _angular_velocity(quat: np.ndarray, before: np.ndarray, dt: float) -> np.ndarray:
+    """World angular velocities (n, 3) that turn unit quaternions `before` (n, 4) into `quat` in `dt`: the rotation
+    vector of quat * conj(before) over dt (`rotations.quat_to_axis_angle`, in fewer numpy calls for one frame's links)."""
+    turn = (quat[:, :, None] * before[:, None, :]).reshape(-1, 16) @ _TIMES_CONJ
+    turn = np.where(turn[:, :1] < 0.0, -turn, turn)  # the shorter way round: w >= 0
+    w, v = turn[:, 0], turn[:, 1:]
+    s = np.sqrt(np.einsum("ij,ij->i", v, v))
+    # angle 2 atan2(s, w) about the axis v / s; 2 v where s vanishes
+    scale = np.divide(np.arctan2(s, w), s, out=np.ones_like(s), where=s > 1e-8)
+    return v * (scale * (2.0 / dt))[:, None]
 
 
 class RetargetInputError(ValueError):
@@ -152,6 +178,8 @@ class StreamingRetargeter:
             raise ValueError(f"joint_speed_scale must be positive, got {config.joint_speed_scale}")
         self._ik = G1IK(IKConfig(damping=config.damping, posture_weight=config.posture_weight, velocity_limit_scale=config.joint_speed_scale,
                                  max_joint_speed=speed))
+        self._task_list: list[FrameTask] | None = None  # the IK's tasks, set anew each frame (`_tasks`)
+        self._default_pull = config.posture_weight * DEFAULT_JOINT_POS  # the posture term's constant part
         self.stats = RetargetStats()
         self._reset_motion()
 
@@ -166,6 +194,10 @@ class StreamingRetargeter:
         self.skeleton = get_skeleton(self._skeleton_arg, names)
         self._names = names
         self._kp_index = self.skeleton.keypoint_indices(names)
+        have = self._kp_index >= 0
+        self._kp_have = have
+        # where the rig has every key point, one gather builds a frame's key points
+        self._kp_all = self._kp_index if have.all() else None
 
     def _reset_motion(self) -> None:
         self._builder: TargetBuilder | None = None
@@ -203,9 +235,12 @@ class StreamingRetargeter:
             valid = None
         if positions.shape != (len(self._names), 3):
             raise RetargetInputError(f"positions have shape {positions.shape}, expected ({len(self._names)}, 3) for the joint names")
-        k = np.full((NUM_KEYPOINTS, 3), np.nan)
-        have = self._kp_index >= 0
-        k[have] = positions[self._kp_index[have]]
+        have = self._kp_have
+        if self._kp_all is not None:
+            k = positions[self._kp_all]
+        else:
+            k = np.full((NUM_KEYPOINTS, 3), np.nan)
+            k[have] = positions[self._kp_index[have]]
         if valid is not None:
             invalid = ~np.asarray(valid, dtype=bool)
             k[have & invalid[np.maximum(self._kp_index, 0)]] = np.nan
@@ -262,10 +297,10 @@ class StreamingRetargeter:
         return ref
 
     def _hold_missing(self, k: np.ndarray) -> np.ndarray | None:
-        bad = ~np.all(np.isfinite(k), axis=1)
-        required = np.array([KP[r] for r in REQUIRED_KEYPOINTS])
-        if not bad[required].any():
+        if np.isfinite(k[_REQUIRED]).all():
             return k
+        bad = ~np.all(np.isfinite(k), axis=1)
+        required = _REQUIRED
         if self._last_kp is None or bad[required].sum() > len(required) // 2:
             return None  # nothing earlier to hold, or too little of the body seen to be this instant's pose
         fill = bad & np.all(np.isfinite(self._last_kp), axis=1)
@@ -277,19 +312,24 @@ class StreamingRetargeter:
     def _tasks(self, t: Targets) -> list[FrameTask]:
         w = self.config.weights
         pos, ori = t.positions, t.orientations
-        tasks = [
-            FrameTask("pelvis", pos["pelvis"], ori["pelvis"], w.pelvis_position, w.pelvis_orientation),
-            FrameTask("torso_link", None, ori["torso_link"], 0.0, w.torso_orientation),
-        ]
-        for f, foot in enumerate(FEET):
-            c = float(t.contact[f])
-            tasks.append(FrameTask(foot, pos[foot], ori[foot], w.ankle + c * (w.ankle_planted - w.ankle),
-                                   w.foot_orientation + c * (w.foot_orientation_planted - w.foot_orientation)))
-        for side in ("left", "right"):
-            tasks.append(FrameTask(f"{side}_knee_link", pos[f"{side}_knee_link"], None, w.knee, 0.0, joints=_LEG[side]))
-            tasks.append(FrameTask(f"{side}_shoulder_roll_link", pos[f"{side}_shoulder_roll_link"], None, w.shoulder, 0.0, joints=_WAIST))
-            tasks.append(FrameTask(f"{side}_elbow_link", pos[f"{side}_elbow_link"], None, w.elbow, 0.0, joints=_ARM[side]))
-            tasks.append(FrameTask(f"{side}_wrist_yaw_link", pos[f"{side}_wrist_yaw_link"], None, w.wrist, 0.0, joints=_ARM[side]))
+        tasks = self._task_list
+        if tasks is None:  # made once: each frame sets its targets and the feet's weights
+            tasks = [FrameTask("pelvis", None, None, w.pelvis_position, w.pelvis_orientation),
+                     FrameTask("torso_link", None, None, 0.0, w.torso_orientation)]
+            tasks += [FrameTask(foot) for foot in FEET]
+            for side in ("left", "right"):
+                tasks.append(FrameTask(f"{side}_knee_link", None, None, w.knee, 0.0, joints=_LEG[side]))
+                tasks.append(FrameTask(f"{side}_shoulder_roll_link", None, None, w.shoulder, 0.0, joints=_WAIST))
+                tasks.append(FrameTask(f"{side}_elbow_link", None, None, w.elbow, 0.0, joints=_ARM[side]))
+                tasks.append(FrameTask(f"{side}_wrist_yaw_link", None, None, w.wrist, 0.0, joints=_ARM[side]))
+            self._task_list = tasks
+        for task in tasks:  # a link without a position (orientation) target this frame: None, ignored by the IK
+            task.position = pos.get(task.frame)
+            task.orientation = ori.get(task.frame)
+        for f, c in enumerate(t.contact.tolist()):
+            foot = tasks[2 + f]
+            foot.position_weight = w.ankle + c * (w.ankle_planted - w.ankle)
+            foot.orientation_weight = w.foot_orientation + c * (w.foot_orientation_planted - w.foot_orientation)
         return tasks
 
     def _solve(self, targets: Targets, dt: float | None) -> IKState:
@@ -300,7 +340,7 @@ class StreamingRetargeter:
         cfg = self.config
         limit_dt = dt if cfg.velocity_limits else None
         w = cfg.posture_weight + cfg.smoothness_weight
-        posture = (cfg.posture_weight * DEFAULT_JOINT_POS + cfg.smoothness_weight * self._state.joint_pos) / w
+        posture = (self._default_pull + cfg.smoothness_weight * self._state.joint_pos) / w
         root_step = None
         if dt and cfg.root_catch_up_speed is not None and self.last_targets is not None:
             # the root moves with the scaled human pelvis, and at most root_catch_up_speed faster
@@ -320,8 +360,10 @@ class StreamingRetargeter:
 
     def _on_floor(self, state: IKState, targets: Targets) -> tuple[IKState, np.ndarray, np.ndarray]:
         """The state shifted vertically onto the floor (`floor_shift`), and its 30 body positions and orientations."""
-        body_pos, body_quat = self._ik.frame_poses(state, _BODIES)
-        dz = float(floor_shift(lowest_sole_points(body_pos[_FEET_IDX], body_quat[_FEET_IDX]), targets.contact))
+        body_pos, body_quat, body_rot = self._ik.link_poses(state)
+        # each foot's lowest sole point: its ankle-roll link's height less how far below it the sole reaches
+        sole = np.array([body_pos[f, 2] - sole_on_floor(body_rot[f])[0] for f in _FEET_IDX.tolist()])
+        dz = float(floor_shift(sole, targets.contact))
         if dz != 0.0:
             state = IKState(state.root_pos + np.array([0.0, 0.0, dz]), state.root_quat, state.joint_pos)
             body_pos[:, 2] += dz
@@ -335,7 +377,7 @@ class StreamingRetargeter:
                                   body_pos, body_quat, np.zeros((30, 3)), np.zeros((30, 3)))
         root_quat = s.root_quat if float(s.root_quat @ prev.root_quat) >= 0 else -s.root_quat
         body_lin_vel = (body_pos - prev.body_pos) / dt
-        body_ang_vel = rot.quat_to_axis_angle(rot.quat_mul(body_quat, rot.quat_conj(prev.body_quat))) / dt
+        body_ang_vel = _angular_velocity(body_quat, prev.body_quat, dt)
         return ReferenceFrame(
             time=time,
             root_pos=s.root_pos,

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -18,6 +19,10 @@ from omniclone.retarget.feet import ContactThresholds, contact_weight, sole_geom
 from omniclone.retarget.skeleton import KP
 
 SIDES = ("left", "right")
+_FEET_KP = [KP[f"{s}_{point}"] for s in SIDES for point in ("ankle", "toe")]  # (2 feet x ankle, toe) rows of the key points
+# G1 links that follow a scaled key point (shifted with the planted feet), and the key point
+_FOLLOWERS = tuple((f"{s}_{link}", f"{s}_{name}") for name, link in (("knee", "knee_link"), ("shoulder", "shoulder_roll_link"),
+                                                                       ("elbow", "elbow_link"), ("wrist", "wrist_yaw_link")) for s in SIDES)
 
 
 @dataclass
@@ -59,17 +64,24 @@ def sole_on_floor(R_foot: np.ndarray) -> tuple[float, tuple[float, float]]:
     """For a foot orientation (3, 3): how far below the ankle-roll link origin its lowest sole point lies,
     and how far (x, y) that point moves horizontally compared with the foot lying flat at the same heading:
     what the ankle must move by so a foot rolling on its toe or heel keeps its contact point still."""
-    sole = sole_geometry()
+    radius, centres = _sole_points()
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R_foot.tolist()  # plain floats: cheaper per frame
     lowest, height = None, math.inf
-    for x, y, z in sole.centres.tolist():
+    for x, y, z in centres:
         h = x * r20 + y * r21 + z * r22
         if h < height:
             lowest, height = (x, y, z), h
     x, y, z = lowest
     yaw = math.atan2(r10, r00)
     c, s = math.cos(yaw), math.sin(yaw)
-    return sole.radius - height, (r00 * x + r01 * y + r02 * z - (c * x - s * y), r10 * x + r11 * y + r12 * z - (s * x + c * y))
+    return radius - height, (r00 * x + r01 * y + r02 * z - (c * x - s * y), r10 * x + r11 * y + r12 * z - (s * x + c * y))
+
+
+@lru_cache(maxsize=1)
+def _sole_points() -> tuple[float, list[list[float]]]:
+    """`sole_geometry()` as plain floats: radius, sphere centres."""
+    sole = sole_geometry()
+    return sole.radius, sole.centres.tolist()
 
 
 @dataclass(frozen=True)
@@ -107,26 +119,27 @@ class TargetBuilder:
         self.thresholds = contact
         self.feet = feet
         self._contact: np.ndarray | None = None
-        self.drift = np.zeros(2)
-        self.foot_lock = np.zeros((2, 2))  # per-foot offsets that hold each planted foot's contact point
-        self.yaw_lock = np.zeros(2)  # per-foot heading offsets that keep a planted foot from turning
-        self._prev_human_yaw: np.ndarray | None = None  # (2,)
-        self._prev_human_feet: np.ndarray | None = None  # (2, 2, 3) ankle and toe of each foot
+        # (plain floats: they change by a few scalar steps a frame, where numpy's per-call cost dominates)
+        self.drift = [0.0, 0.0]  # horizontal shift (m) of the whole body that keeps the planted feet still
+        self.foot_lock = [[0.0, 0.0], [0.0, 0.0]]  # per-foot offsets that hold each planted foot's contact point
+        self.yaw_lock = [0.0, 0.0]  # per-foot heading offsets that keep a planted foot from turning
+        self._prev_human_yaw: list[float] | None = None  # each foot's
+        self._prev_human_feet: list | None = None  # (2, 2, 3) nested lists: ankle and toe of each foot
+        self._toe_pitch = np.asarray(calibration.toe_pitch, dtype=np.float64).tolist()
         self._prev_free_feet: list[tuple[float, float]] | None = None  # each foot's scaled contact point xy before drift
 
-    def _contact_weights(self, feet: np.ndarray, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
+    def _contact_weights(self, feet: list, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
         """Contact weight of each foot and its clearance (m, human), from ankle and toe points (2, 2, 3).
 
         A foot is planted when its ankle or its toe is low and slow, so rolling onto the toes or
         onto the heel keeps it planted; the weight changes by at most dt / contact_ramp_time a frame.
+        `feet` as nested lists of floats: this is scalar math over 2 feet x (ankle, toe), where numpy's per-call
+        cost would dominate.
         """
         cal, th = self.cal, self.thresholds
-        prev = self._prev_human_feet if dt else None
-        self._prev_human_feet = feet
+        before = self._prev_human_feet if dt else None
+        self._prev_human_feet = rows = feet
         ramp = dt / self.feet.contact_ramp_time if self._contact is not None and dt else None
-        # scalar math in plain floats over 2 feet x (ankle, toe): numpy's per-call cost dominates arrays this small
-        rows = feet.tolist()
-        before = prev.tolist() if prev is not None else None
         contact, clearance = np.empty(2), np.empty(2)
         for f in range(2):
             weight, low_point = None, None
@@ -142,19 +155,19 @@ class TargetBuilder:
                 low_point = c if low_point is None else min(low_point, c)
             weight = math.nan if weight is None else weight
             if ramp is not None:
-                last = float(self._contact[f])
+                last = self._contact[f]
                 weight = min(max(weight, last - ramp), last + ramp)
             contact[f] = weight
             clearance[f] = math.nan if low_point is None else low_point
-        self._contact = contact
+        self._contact = contact.tolist()
         return contact, clearance
 
-    def _foot_orientations(self, p: dict[str, np.ndarray], heading: float, contact: np.ndarray, dt: float | None) -> list[np.ndarray]:
+    def _foot_orientations(self, p: dict[str, np.ndarray], heading: float, contact: list[float], dt: float | None) -> list[np.ndarray]:
         """Each foot's target orientation: the human foot's heading and pitch, held and flattened while planted."""
         cfg = self.feet
         dt = dt or 0.0
         fade = min(1.0, dt / cfg.release_time)
-        human_yaw = np.empty(2)
+        human_yaw = [0.0, 0.0]
         out = []
         for f, s in enumerate(SIDES):
             tx, ty, tz = (p[f"{s}_toe"] - p[f"{s}_ankle"]).tolist()  # scalar math in plain floats: cheaper per frame
@@ -169,18 +182,18 @@ class TargetBuilder:
                     dx = trust * tx / flat + (1.0 - trust) * math.cos(heading)
                     dy = trust * ty / flat + (1.0 - trust) * math.sin(heading)
                     yaw = math.atan2(dy, dx)
-                pitch = -(math.atan2(tz, flat) - float(self.cal.toe_pitch[f]))
+                pitch = -(math.atan2(tz, flat) - self._toe_pitch[f])
             human_yaw[f] = yaw
-            c = float(contact[f])
+            c = contact[f]
             if self._prev_human_yaw is not None:
                 # a planted foot holds its heading against the human's turn (turning it would slide the sole);
                 # a lifted one turns back to the human's, never faster than catch_up_rate
-                lock = float(self.yaw_lock[f]) - c * _wrap(yaw - float(self._prev_human_yaw[f]))
+                lock = self.yaw_lock[f] - c * _wrap(yaw - self._prev_human_yaw[f])
                 relax = (1.0 - c) * fade * lock
                 self.yaw_lock[f] = lock - min(cfg.catch_up_rate * dt, max(-cfg.catch_up_rate * dt, relax))
             # within the flat band a planted foot stays flat; beyond it, it rolls onto its toe or heel
             pitch -= c * min(cfg.flat_pitch, max(-cfg.flat_pitch, pitch))
-            out.append(_yaw_pitch(yaw + float(self.yaw_lock[f]), pitch))
+            out.append(_yaw_pitch(yaw + self.yaw_lock[f], pitch))
         self._prev_human_yaw = human_yaw
         return out
 
@@ -193,8 +206,8 @@ class TargetBuilder:
         anchor[2] = g1.ankle_height + cal.leg_scale * (mid_hip[2] - cal.ankle_height)
         p = scale_keypoints(k, cal, anchor, self._scaling)
 
-        feet = np.stack([[k[KP[f"{s}_ankle"]], k[KP[f"{s}_toe"]]] for s in SIDES])
-        contact, clearance = self._contact_weights(feet, dt)
+        ankle_toe = k[_FEET_KP].tolist()
+        contact, clearance = self._contact_weights([ankle_toe[0:2], ankle_toe[2:4]], dt)
 
         pos: dict[str, np.ndarray] = {}
         ori: dict[str, np.ndarray] = {}
@@ -204,40 +217,40 @@ class TargetBuilder:
         R_pelvis = frame_from_y_and_z(lateral, (share * trunk[0], share * trunk[1], (1.0 - share) + share * trunk[2]))
         R_torso = frame_from_y_and_z(p["left_shoulder"] - p["right_shoulder"], trunk)
         heading = math.atan2(float(R_pelvis[1, 0]), float(R_pelvis[0, 0]))
-        R_feet = self._foot_orientations(p, heading, contact, dt)
+        weights = contact.tolist()
+        R_feet = self._foot_orientations(p, heading, weights, dt)
 
         # planted feet stay put: the whole body shifts by what the planted feet's contact points would slide
         on_floor = [sole_on_floor(R) for R in R_feet]
-        weights = contact.tolist()
-        free = [(float(p[f"{s}_ankle"][0]) + dx, float(p[f"{s}_ankle"][1]) + dy) for s, (_, (dx, dy)) in zip(SIDES, on_floor)]
+        ankles = [p[f"{s}_ankle"].tolist() for s in SIDES]
+        free = [(ax + dx, ay + dy) for (ax, ay, _), (_, (dx, dy)) in zip(ankles, on_floor)]
         if self._prev_free_feet is not None:
             slide = [(x - px, y - py) for (x, y), (px, py) in zip(free, self._prev_free_feet)]
             total = weights[0] + weights[1]
             step = (0.0, 0.0)
             if total > 0:
                 step = tuple(-(weights[0] * slide[0][a] + weights[1] * slide[1][a]) / max(total, 1.0) for a in range(2))
-            self.drift += step
+            self.drift = [self.drift[0] + step[0], self.drift[1] + step[1]]
             # what the common shift leaves of each planted foot's slide is held per foot, and fades once lifted
             fade = min(1.0, (dt or 0.0) / self.feet.release_time)
             for f, c in enumerate(weights):
+                lock = self.foot_lock[f]
                 for a in range(2):
-                    lock = float(self.foot_lock[f, a])
-                    self.foot_lock[f, a] = lock + (-c * (slide[f][a] + step[a]) - ((1.0 - c) * fade) * lock)
+                    lock[a] = lock[a] + (-c * (slide[f][a] + step[a]) - ((1.0 - c) * fade) * lock[a])
         self._prev_free_feet = free
-        shift = np.array([self.drift[0], self.drift[1], 0.0])
+        d0, d1 = self.drift
+        shift = np.array([d0, d1, 0.0])
 
         ori["pelvis"] = R_pelvis
         ori["torso_link"] = R_torso
         pos["pelvis"] = anchor + shift + R_pelvis @ g1.pelvis_offset
-        for name, link in (("knee", "knee_link"), ("shoulder", "shoulder_roll_link"), ("elbow", "elbow_link"), ("wrist", "wrist_yaw_link")):
-            for s in SIDES:
-                pos[f"{s}_{link}"] = p[f"{s}_{name}"] + shift
-        for f, s in enumerate(SIDES):
+        for link, point in _FOLLOWERS:
+            pos[link] = p[point] + shift
+        for f, (s, clear) in enumerate(zip(SIDES, clearance.tolist())):
             ori[f"{s}_ankle_roll_link"] = R_feet[f]
-            ankle = p[f"{s}_ankle"] + shift
-            ankle[:2] += self.foot_lock[f]
-            lift = max(0.0, float(clearance[f])) if np.isfinite(clearance[f]) else 0.0
+            (ax, ay, _), (l0, l1) = ankles[f], self.foot_lock[f]
+            lift = max(0.0, clear) if math.isfinite(clear) else 0.0
             # the ankle height that puts this foot's lowest sole point on the floor, then the human's lift
-            ankle[2] = on_floor[f][0] + max(cal.leg_scale * lift, self.feet.swing_clearance) * (1.0 - contact[f])
-            pos[f"{s}_ankle_roll_link"] = ankle
+            pos[f"{s}_ankle_roll_link"] = np.array([ax + d0 + l0, ay + d1 + l1,
+                                                    on_floor[f][0] + max(cal.leg_scale * lift, self.feet.swing_clearance) * (1.0 - weights[f])])
         return Targets(pos, ori, contact, heading)
