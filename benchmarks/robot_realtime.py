@@ -7,7 +7,9 @@ Runs, all with the robot's rendered head camera and the default teleoperator cli
 2. `robot`: LeRobot's record loop without a dataset for 20 s (what lerobot-teleoperate does);
 3. `recording`: the same loop writing episodes, 60 s in all (3 episodes of 20 s);
 4. `recording, thread`: the same with the camera rendered in a thread of the robot's process
-   (`camera_process=False`, the earlier design), the baseline for the render worker process.
+   (`camera_process=False`, the earlier design), the baseline for the render worker process;
+5. `recording, pick_place`: the same recording in the `pick_place` task scene (table, cube, physical
+   fingers on both hands, elliptic contacts; a new layout per episode).
 
 Goals (issue 7): the simulated robot with its 30 Hz camera keeps real time; 0 deadline misses at
 50 Hz in a 60 s recording. Other helpers share this 2-core machine: the load average is reported.
@@ -27,7 +29,7 @@ from _report import verdict, write_section  # noqa: E402
 EVENTS = {"exit_early": False, "stop_recording": False, "rerecord_episode": False}
 
 
-def session(seconds: float, episodes: int, root: Path | None, caller: bool = True, camera_process: bool = True) -> dict:
+def session(seconds: float, episodes: int, root: Path | None, caller: bool = True, camera_process: bool = True, scene: str = "empty") -> dict:
     from lerobot.configs.video import RGBEncoderConfig
     from lerobot.datasets import LeRobotDataset
     from lerobot.processor import make_default_processors
@@ -38,7 +40,7 @@ def session(seconds: float, episodes: int, root: Path | None, caller: bool = Tru
 
     durable.install()  # what lerobot-record's plugin import installs
 
-    robot = OmniCloneG1(OmniCloneG1Config(min_free_disk_mb=100, camera_process=camera_process))
+    robot = OmniCloneG1(OmniCloneG1Config(min_free_disk_mb=100, camera_process=camera_process, scene=scene))
     teleop = OmniCloneTeleop(OmniCloneTeleopConfig())
     dataset = None
     if root is not None:
@@ -78,7 +80,8 @@ def main() -> None:
         robot = session(20.0, 1, None)
         rec = session(60.0, 3, Path(tmp) / "ds")
         rec_thread = session(60.0, 3, Path(tmp) / "ds_thread", camera_process=False)
-    for name, s in (("alone", alone), ("robot", robot), ("recording", rec), ("recording, thread", rec_thread)):
+        rec_scene = session(60.0, 3, Path(tmp) / "ds_scene", scene="pick_place")
+    for name, s in (("alone", alone), ("robot", robot), ("recording", rec), ("recording, thread", rec_thread), ("recording, pick_place", rec_scene)):
         print(name, json.dumps({k: s[k] for k in ("realtime_factor", "camera_fps_sim_time", "camera_mean_render_ms", "camera_dropped",
                                                   "ticks", "deadline_misses", "tick_ms_p99", "wake_late_ms_p99", "observation_drops", "load")}))
     body = "\n".join([
@@ -94,7 +97,8 @@ def main() -> None:
             f"{s['observation_drops']} | {s['load'][0]:.1f} -> {s['load'][1]:.1f} |"
             for name, s in (("robot + camera on its own, no caller (20 s)", alone), ("driven by LeRobot's loop, no dataset (20 s)", robot),
                             ("recording 3 x 20 s, h264 ultrafast streaming, 2 threads", rec),
-                            ("same recording, camera rendered in a thread (baseline)", rec_thread))
+                            ("same recording, camera rendered in a thread (baseline)", rec_thread),
+                            ("same recording in the pick_place scene (table, cube, fingered hands)", rec_scene))
         ],
         "",
         f"The robot keeps real time on its own (sim s / wall s >= 0.99 with >= 29.5 camera frames per sim second): "
@@ -102,7 +106,10 @@ def main() -> None:
         "Driven by LeRobot's loop it runs at the pace of that loop (below, when the loaded machine slows the loop down). "
         f"Deadline misses in the 60 s recording: {rec['deadline_misses']}; goal 0: {verdict(-rec['deadline_misses'], 0)}. "
         f"Frames recorded: {rec['frames_recorded']} of 3000 ticks' worth. "
-        f"Baseline in the same run, camera rendered in a thread: {rec_thread['deadline_misses']} misses, tick p99 {rec_thread['tick_ms_p99']:.2f} ms.",
+        f"Baseline in the same run, camera rendered in a thread: {rec_thread['deadline_misses']} misses, tick p99 {rec_thread['tick_ms_p99']:.2f} ms. "
+        f"In the pick_place scene (the task issue's goal: 0 misses in 60 s with the scene, both hands and the 30 Hz camera): "
+        f"{rec_scene['deadline_misses']} misses, tick p99 {rec_scene['tick_ms_p99']:.2f} ms, {rec_scene['camera_fps_sim_time']:.1f} camera frames "
+        f"per sim s: {verdict(-rec_scene['deadline_misses'], 0)}. The teleoperator there is the same clip, not a task: this run measures time, not the task.",
         "A deadline miss is a tick that finished after the next one was due (20 ms). When the caller falls behind, the "
         "sim back-end stretches its ticks (up to 4x) instead of dropping observations, so a real-time factor below 1 "
         "means the machine could not keep up, not lost data. The load average counts other helpers' jobs on the same 2 cores.",

@@ -22,6 +22,13 @@ class OmniCloneG1Config(RobotConfig):
     backend: str = "sim"
     # The unitree back-end's settings (--robot.unitree.interface=eth0, --robot.unitree.startup_s=3, ...).
     unitree: UnitreeBackendConfig = field(default_factory=UnitreeBackendConfig)
+    # Sim back-end scene (omniclone.embodiment.task_layout): "empty" (the floor) or a task scene, "pick_place"
+    # (a table with a cube and a target zone) or "squat_pick_place" (the cube on a low shelf). Task scenes
+    # give the hands physical fingers; the cube and target are re-drawn for every episode from scene_seed +
+    # the episode's number in this session, and each episode's row in meta/episodes gets the task's
+    # success flag and reasons (task_success, task_failure, task_seed, ...).
+    scene: str = "empty"
+    scene_seed: int = 0
     # Low-level controller, a policy spec (omniclone.controller.spec): "default" (OmniClone's shipped
     # tracker), "tracker:FILE.onnx", "twist2:FILE.onnx[?drift=G]", "replay" (reference joints as PD
     # targets, no balance), "hold", "module:package.module:Class"; aliases "auto"/"tracker" (the shipped
@@ -42,7 +49,8 @@ class OmniCloneG1Config(RobotConfig):
     # for the recorder), so every episode is complete whatever the load — for generating datasets.
     sim_clock: str = "wall"
     # Sim back-end, at the start of every episode after the first (after each save or re-record):
-    # "stand" (default) resets the robot to the default standing pose where it is, heading kept;
+    # "stand" (default) resets the robot to the default standing pose where it is, heading kept (in a task
+    # scene: at the scene's origin facing the table, where the layout expects it);
     # "reference" to the teleoperator's current command (joints, pelvis orientation, head, hands);
     # "none" keeps the previous episode's end state (a fall stays a fall). Ignored by the unitree back-end.
     episode_reset: str = "stand"
@@ -77,6 +85,14 @@ class OmniCloneG1Config(RobotConfig):
             resolve_controller_spec(self.controller, self.checkpoint, where=CONTROLLER_FLAGS)
         except ValueError as exc:
             raise RecordingConfigError(str(exc)) from None
+        from omniclone.embodiment.task_layout import EMPTY_SCENE, check_scene_name
+
+        try:
+            check_scene_name(self.scene, "robot.scene")
+        except ValueError as exc:
+            raise RecordingConfigError(str(exc)) from None
+        if self.scene != EMPTY_SCENE and self.backend != "sim":
+            raise RecordingConfigError(f"robot.scene={self.scene} needs the sim back-end (robot.backend={self.backend!r} is a real robot)")
         if self.sim_clock not in ("wall", "lockstep"):
             raise RecordingConfigError(f"robot.sim_clock must be wall or lockstep, got {self.sim_clock!r}")
         if self.episode_reset not in EPISODE_RESETS:

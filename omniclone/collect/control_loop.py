@@ -190,6 +190,7 @@ class CommandReference:
                 logger.error("omniclone_g1: control tick %d failed: %s", record.tick.index, record.error)
             return
         loop.last_command = self._command
+        loop.latest_state = record.state
         loop.samples.push(TickSample(record.tick.index, record.state.time, record.state, record.hands, self._command, loop.commands.mode))
 
 
@@ -226,6 +227,7 @@ class FollowedReference:
         if record.error is None:
             command = frame_to_command(record.window[0])
             self.loop.last_command = command
+            self.loop.latest_state = record.state
             self.loop.samples.push(TickSample(record.tick.index, record.state.time, record.state, record.hands, command, self.mode))
 
 
@@ -272,19 +274,24 @@ class ControlLoop:
         self.last_command: Command | None = None  # the command the latest tick tracked
         self._reset_request: Callable[[RobotState, Command | None], ReferenceFrame | None] | None = None
         self._reset_done = threading.Event()
+        self._reset_layout = None
         self.resets = 0
+        self.latest_state: RobotState | None = None  # the robot's state at the latest completed tick (read by other threads)
 
     @property
     def slewed_ticks(self) -> int:
         return getattr(self.clock, "slewed_ticks", 0)
 
-    def request_reset(self, make_frame: Callable[[RobotState, Command | None], ReferenceFrame | None], timeout: float = 10.0) -> bool:
-        """Between two ticks, reset the back-end to `make_frame(state, latest command)` (see the module docstring).
+    def request_reset(self, make_frame: Callable[[RobotState, Command | None], ReferenceFrame | None], timeout: float = 10.0,
+                      layout=None) -> bool:
+        """Between two ticks, reset the back-end to `make_frame(state, latest command)` (see the module docstring), and a
+        task scene to `layout` (`embodiment.task_layout.TaskLayout`; None: as it was).
 
         Returns once done (False if the loop did not get to it within `timeout`)."""
         if not self.running:
             return False
         self._reset_done.clear()
+        self._reset_layout = layout
         self._reset_request = make_frame
         self.samples.wake()
         return self._reset_done.wait(timeout)
@@ -295,7 +302,11 @@ class ControlLoop:
         make_frame, self._reset_request = self._reset_request, None
         try:
             latest, _ = self.commands.latest()
-            self.backend.reset_pose(make_frame(self.backend.read_state(), latest))
+            frame = make_frame(self.backend.read_state(), latest)
+            if self._reset_layout is None:
+                self.backend.reset_pose(frame)
+            else:
+                self.backend.reset_pose(frame, layout=self._reset_layout)
             self.samples.clear()
             self.reference.request_restart()
             self.resets += 1

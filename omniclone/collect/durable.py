@@ -61,7 +61,7 @@ logger = logging.getLogger(__name__)
 LEROBOT_VERSION = "0.6.1"
 WRITER_INTERNALS: tuple[str, ...] = ("_meta", "_root", "_latest_episode", "_recorded_frames", "_batch_encoding_size",
                                      "_rgb_encoder", "save_episode", "clear_episode_buffer", "_save_episode_data")
-METADATA_INTERNALS: tuple[str, ...] = ("_flush_metadata_buffer", "_pq_writer", "_metadata_buffer", "_metadata_buffer_size", "root",
+METADATA_INTERNALS: tuple[str, ...] = ("save_episode", "_flush_metadata_buffer", "_pq_writer", "_metadata_buffer", "_metadata_buffer_size", "root",
                                        "info", "episodes", "chunks_size", "data_path", "image_keys", "video_keys", "features",
                                        "total_episodes", "robot_type")
 METADATA_WRITERS: tuple[tuple[Any, str, str], ...] = (
@@ -260,8 +260,16 @@ def _save_episode(writer, original, episode_data: dict | None = None, parallel_e
     _ACTIVE[root] = stage
     episode = meta.total_episodes
     scheduling = current_scheduling()
+    fields = episode_fields()
     try:
-        original(episode_data, parallel_encoding)
+        if fields:
+            meta_save = meta.save_episode  # this call's row gets the fields: LeRobot keeps extra columns of meta/episodes
+            meta.save_episode = lambda index, length, tasks, stats, metadata: meta_save(index, length, tasks, stats, {**metadata, **fields})
+        try:
+            original(episode_data, parallel_encoding)
+        finally:
+            if fields:
+                del meta.save_episode
         saved_root = meta.root
         meta.root = stage.dir  # the buffered episode-index row goes into the stage too
         try:
@@ -287,6 +295,21 @@ def _save_episode(writer, original, episode_data: dict | None = None, parallel_e
 # Called after every saved or discarded (re-recorded) episode of an omniclone_g1 dataset: the next
 # frame added belongs to a new episode. OmniCloneG1 resets the simulated robot there (episode_reset).
 EPISODE_LISTENERS: list = []
+
+# Called as each episode is saved, before the reset: each returns columns for the episode's row of
+# meta/episodes (OmniCloneG1 in a task scene: the task's success and its reasons, the layout seed).
+EPISODE_FIELD_PROVIDERS: list = []
+
+
+def episode_fields() -> dict[str, Any]:
+    """The episode-row columns every provider gives now (a failing provider is logged and gives none)."""
+    out: dict[str, Any] = {}
+    for provider in list(EPISODE_FIELD_PROVIDERS):
+        try:
+            out.update(provider())
+        except Exception:  # noqa: BLE001 - a provider never spoils a saved episode
+            logger.exception("omniclone_g1: episode-field provider %r failed", provider)
+    return out
 
 
 def _episode_boundary() -> None:

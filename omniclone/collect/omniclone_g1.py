@@ -50,8 +50,9 @@ class HeadCamera:
         self.width = width
 
 
-def episode_start_pose(mode: str, state, command) -> ReferenceFrame:
-    """Where an episode starts (`episode_reset`): standing where the robot is, heading kept, or the command's pose."""
+def episode_start_pose(mode: str, state, command, at_origin: bool = False) -> ReferenceFrame:
+    """Where an episode starts (`episode_reset`): standing where the robot is, heading kept (`at_origin`: standing at
+    the scene's origin facing +x, where a task scene's layout expects the robot), or the command's pose."""
     from omniclone import rotations as rot
     from omniclone.collect.replay import standing_root_height
     from omniclone.embodiment import DEFAULT_JOINT_POS, DEFAULT_ROOT_HEIGHT
@@ -64,6 +65,8 @@ def episode_start_pose(mode: str, state, command) -> ReferenceFrame:
         return ReferenceFrame(0.0, np.array([x, y, standing_root_height(joints, quat)]), quat, joints.copy(), z29, z3, z3,
                               head_pos=np.asarray(command.head_pos, dtype=np.float64).copy(),
                               hand_pos=np.asarray(command.hand_pos, dtype=np.float64).copy())
+    if at_origin:
+        return ReferenceFrame(0.0, np.array([0.0, 0.0, DEFAULT_ROOT_HEIGHT]), np.array([1.0, 0.0, 0.0, 0.0]), DEFAULT_JOINT_POS.copy(), z29, z3, z3)
     quat = rot.quat_yaw_only(np.asarray(state.root_quat, dtype=np.float64))
     return ReferenceFrame(0.0, np.array([x, y, DEFAULT_ROOT_HEIGHT]), quat, DEFAULT_JOINT_POS.copy(), z29, z3, z3)
 
@@ -108,6 +111,8 @@ class OmniCloneG1(Robot):
         self.commands: CommandBuffer | None = None
         self.samples: SampleQueue | None = None
         self._t0 = 0.0
+        self.episode = 0  # episodes begun in this session (the task layout's seed offset)
+        self.task_outcomes: list[dict[str, Any]] = []  # the task scene's episode-row fields of every saved episode
 
     # -- features -------------------------------------------------------------------------------------
 
@@ -158,6 +163,8 @@ class OmniCloneG1(Robot):
         )
         self._t0 = time.perf_counter()
         self.loop.start()
+        if self.layout is not None:
+            durable.EPISODE_FIELD_PROVIDERS.append(self.episode_fields)
         if cfg.episode_reset != "none" and hasattr(self.backend, "reset_pose"):
             durable.EPISODE_LISTENERS.append(self.reset_episode)
             if not durable.installed():
@@ -171,14 +178,38 @@ class OmniCloneG1(Robot):
         """Simulated time advances one tick per observation taken (`sim_clock=lockstep`, sim back-end only)."""
         return self.config.sim_clock == "lockstep" and self.config.backend == "sim"
 
+    @property
+    def layout(self):
+        """The current episode's task layout (`embodiment.task_layout.TaskLayout`; None in the empty scene or before connect)."""
+        return getattr(self.backend, "layout", None)
+
+    def task_outcome(self):
+        """The current episode scored by its task's success rule now (`sim.task_success.TaskOutcome`; None without a task)."""
+        return None if self.layout is None else self.backend.task_outcome()
+
+    def episode_fields(self) -> dict[str, Any]:
+        """The columns a task scene adds to the episode's row of meta/episodes as it is saved (`durable`)."""
+        outcome, layout = self.task_outcome(), self.layout
+        fields = {"task_name": layout.task, "task_seed": layout.seed, **outcome.episode_fields()}
+        self.task_outcomes.append(fields)
+        return fields
+
     def reset_episode(self) -> None:
-        """Reset the simulated robot for a new episode (`episode_reset`): the next observation is of the new pose.
+        """Reset the simulated robot for a new episode (`episode_reset`): the next observation is of the new pose, and in a
+        task scene the next layout (seed `scene_seed` + episode number).
 
         Called by the dataset after each saved or re-recorded episode; a no-op on back-ends that cannot teleport."""
         mode = self.config.episode_reset
         if self.loop is None or mode == "none" or not hasattr(self.backend, "reset_pose"):
             return
-        if not self.loop.request_reset(lambda state, command: episode_start_pose(mode, state, command)):
+        layout = None
+        if self.layout is not None:
+            from omniclone.embodiment.task_layout import sample_layout
+
+            self.episode += 1
+            layout = sample_layout(self.config.scene, self.config.scene_seed + self.episode)
+        at_origin = layout is not None and mode == "stand"
+        if not self.loop.request_reset(lambda state, command: episode_start_pose(mode, state, command, at_origin), layout=layout):
             logger.warning("%s: the episode reset did not happen (control loop not running)", self)
 
     def disconnect(self) -> None:
@@ -186,6 +217,8 @@ class OmniCloneG1(Robot):
             return
         if self.reset_episode in durable.EPISODE_LISTENERS:
             durable.EPISODE_LISTENERS.remove(self.reset_episode)
+        if self.episode_fields in durable.EPISODE_FIELD_PROVIDERS:
+            durable.EPISODE_FIELD_PROVIDERS.remove(self.episode_fields)
         self.loop.stop()
         stats = self.stats()
         self.backend.disconnect()
@@ -220,6 +253,9 @@ class OmniCloneG1(Robot):
             out.update(commands_received=self.commands.received, safe_holds=self.commands.holds)
         if self.backend is not None:
             out.update(self.backend.stats())
+        if self.config.scene != "empty":
+            out.update(scene=self.config.scene, task_episodes=len(self.task_outcomes),
+                       task_successes=sum(bool(f["task_success"]) for f in self.task_outcomes))
         return out
 
     # -- I/O ------------------------------------------------------------------------------------------

@@ -7,6 +7,8 @@ head's default when the source has none).
 
 from __future__ import annotations
 
+import time
+
 from functools import cached_property
 from typing import Any
 
@@ -73,6 +75,18 @@ class OmniCloneTeleop(Teleoperator):
         if self._last is None:
             raise TimeoutError(f"{self}: the {self.config.source} source has not delivered a frame yet")
         return dict(self._last)
+
+    def wait_for_first_frame(self, timeout_s: float, poll_s: float = 0.02) -> bool:
+        """Wait until the source has delivered a frame (True), at most `timeout_s` seconds (False)."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                self.get_action()
+                return True
+            except TimeoutError:
+                if time.monotonic() > deadline:
+                    return False
+                time.sleep(poll_s)
 
     def send_feedback(self, feedback: dict[str, Any]) -> None:
         pass  # the operator gets no force feedback

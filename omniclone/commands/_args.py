@@ -36,3 +36,13 @@ def output_file(text: str) -> str:
     if Path(text).is_dir():
         raise argparse.ArgumentTypeError(f"{text} is a folder, expected a file name")
     return text
+
+
+def add_scene_arguments(parser) -> None:
+    """--scene / --scene-seed of the sim back-end (`embodiment.task_layout`), shared by every job that drives the sim G1."""
+    from omniclone.embodiment.task_layout import EMPTY_SCENE, SCENE_NAMES
+
+    parser.add_argument("--scene", default=EMPTY_SCENE, choices=SCENE_NAMES,
+                        help="sim scene: empty (default, the floor), pick_place (a table, a cube and a target zone; hands with fingers) "
+                             "or squat_pick_place (the cube on a low shelf); ignored by --robot unitree")
+    parser.add_argument("--scene-seed", type=int, default=0, metavar="N", help="seed of the task scene's cube and target layout (default 0)")

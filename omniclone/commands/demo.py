@@ -50,7 +50,7 @@ def config_from_args(args: argparse.Namespace) -> DemoConfig:
     from pathlib import Path
 
     from omniclone.demo.config import DemoInputError
-    from omniclone.demo.downscale import parse_size
+    from omniclone.vla.downscale import parse_size
 
     try:
         size = parse_size(args.act_image_size)

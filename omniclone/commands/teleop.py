@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from omniclone.commands._args import add_scene_arguments
 from omniclone.commands._view import add_view_arguments, close_view, open_view
 
 DEFAULT_ENDPOINT = "127.0.0.1:9870"
@@ -39,6 +40,7 @@ def register(subparsers) -> None:
     serve.add_argument("--robot", default="sim", choices=("sim", "unitree"), help="robot to drive: sim (default, the MuJoCo G1) or unitree "
                        "(a G1 over DDS, or `omniclone sim-bridge`; it moves to the default pose at start and damps on faults)")
     serve.add_argument("--interface", default="lo", help="network interface facing the G1 for --robot unitree (default lo: a sim-bridge here)")
+    add_scene_arguments(serve)
     serve.add_argument("--dds-domain", type=int, default=0, metavar="ID", help="DDS domain id for --robot unitree (default 0)")
     serve.add_argument("--controller", metavar="SPEC",
                        help="policy spec: default (the shipped transformer tracker), tracker:FILE.onnx, twist2:FILE.onnx[?drift=G], "
@@ -176,7 +178,8 @@ def _serve(args: argparse.Namespace) -> int:
     )
     from omniclone.embodiment.actuation import actuation_of
 
-    robot = make_backend(BackendConfig(backend=args.robot, unitree=UnitreeBackendConfig(interface=args.interface, dds_domain_id=args.dds_domain)),
+    robot = make_backend(BackendConfig(backend=args.robot, scene=args.scene, scene_seed=args.scene_seed,
+                                       unitree=UnitreeBackendConfig(interface=args.interface, dds_domain_id=args.dds_domain)),
                          actuation_of(controller))
     try:
         robot.connect()

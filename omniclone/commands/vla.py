@@ -7,9 +7,11 @@ import os
 import sys
 from pathlib import Path
 
+from omniclone.commands._args import add_scene_arguments
 from omniclone.commands._view import add_view_arguments, close_view, open_view
 from omniclone.vla.environment import PARENT_ENV, TOKEN_ENV
 from omniclone.vla.groot_wires import AUTO, WIRE_MNP, WIRE_NPY, WIRES
+from omniclone.vla.open_policy import open_policy
 
 DEFAULT_POLICY_SERVER = "127.0.0.1:5555"
 
@@ -37,6 +39,7 @@ def register(subparsers) -> None:
     serve.add_argument("--robot", default="sim", metavar="BACKEND", help="sim (default: the MuJoCo G1) or unitree (a G1 over DDS, or `omniclone sim-bridge`)")
     serve.add_argument("--camera", default="render", choices=("render", "synthetic", "none"), help="sim head camera (default render)")
     serve.add_argument("--interface", default="lo", help="network interface for --robot unitree (default lo)")
+    add_scene_arguments(serve)
     serve.add_argument("--controller", default="default", metavar="SPEC",
                        help="low-level controller, a policy spec: default (the shipped tracker), tracker:FILE.onnx, twist2:FILE.onnx[?drift=G], "
                        "replay, hold, module:package.module:Class (aliases: auto, joint_replay); the robot's PD follows its actuation model")
@@ -107,32 +110,6 @@ def register(subparsers) -> None:
     server.set_defaults(handler=_policy_server)
 
 
-def _default_threads() -> int:
-    return max(1, (os.cpu_count() or 2) - 1)
-
-
-def open_policy(spec: str, *, device: str = "cpu", threads: int | None = None, api_token: str | None = None, timeout_s: float = 15.0,
-                inference: str = "thread", wire: str = AUTO):
-    """A `ChunkPolicy` for --policy: zmq://HOST:PORT is a GR00T server, anything else a LeRobot checkpoint directory
-    (run in this process, or with inference="process" in a child policy server)."""
-    if spec.startswith(("zmq://", "tcp://")):
-        from omniclone.vla.groot_client import GR00TRemotePolicy
-
-        return GR00TRemotePolicy(spec, api_token=api_token, timeout_s=timeout_s, wire=wire)
-    threads = threads if threads is not None else _default_threads()
-    if inference == "process":
-        from omniclone.vla.policy_process import PolicyProcess
-
-        if not (Path(spec).expanduser() / "config.json").is_file():
-            from omniclone.vla.policy import PolicyError
-
-            raise PolicyError(f"{spec}: not a LeRobot policy checkpoint (no config.json); expected e.g. outputs/train/.../checkpoints/last/pretrained_model")
-        return PolicyProcess(spec, device, threads=threads, timeout_s=timeout_s)
-    from omniclone.vla.lerobot_policy import LeRobotChunkPolicy
-
-    return LeRobotChunkPolicy(spec, device, threads=threads)
-
-
 def _serve(args: argparse.Namespace) -> int:
     import json
     import time
@@ -167,8 +144,8 @@ def _serve(args: argparse.Namespace) -> int:
         raise CommandError(str(exc)) from None
     log = None if args.no_log else Path(args.log or f"outputs/vla/serve-{time.strftime('%Y%m%d-%H%M%S')}.jsonl")
     config = ServeConfig(executor=executor, task=args.task, realtime_priority=0 if args.no_realtime else 10, log_path=log)
-    robot_config = BackendConfig(backend=args.robot, camera=args.camera if policy.needs_image else "none",
-                                     unitree=UnitreeBackendConfig(interface=args.interface))
+    robot_config = BackendConfig(backend=args.robot, camera=args.camera if policy.needs_image else "none", scene=args.scene,
+                                 scene_seed=args.scene_seed, unitree=UnitreeBackendConfig(interface=args.interface))
     from omniclone.embodiment.actuation import actuation_of
 
     backend = make_backend(robot_config, actuation_of(controller))

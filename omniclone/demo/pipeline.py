@@ -138,7 +138,7 @@ class Demo:
                                    task=cfg.task, progress=progress)
 
     def _vla(self) -> dict:
-        from omniclone.demo.downscale import downscaled_copy
+        from omniclone.vla.downscale import downscaled_copy
         from omniclone.demo.vla import serve_policy, train_act, vla_available
 
         reason = vla_available()

@@ -108,15 +108,8 @@ def record_episodes(clip_path: Path, root: Path, *, episodes: int, seconds: floa
 
         send_thread = threading.Thread(target=send, name="demo-teleop-sender", daemon=True)
         send_thread.start()
-        deadline = time.monotonic() + FIRST_FRAME_TIMEOUT_S
-        while True:
-            try:
-                teleop.get_action()
-                break
-            except TimeoutError:
-                if time.monotonic() > deadline:
-                    raise RecordingError(f"no teleop frame arrived on 127.0.0.1:{port} within {FIRST_FRAME_TIMEOUT_S:g} s") from None
-                time.sleep(0.02)
+        if not teleop.wait_for_first_frame(FIRST_FRAME_TIMEOUT_S):
+            raise RecordingError(f"no teleop frame arrived on 127.0.0.1:{port} within {FIRST_FRAME_TIMEOUT_S:g} s")
         durable.install()  # crash-safe episodes and the robot's episode resets, as lerobot-record gets them
         dataset = LeRobotDataset.create(REPO_ID, int(POLICY_HZ), features, root=root, robot_type=robot.name,
                                         streaming_encoding=True, encoder_threads=1,

@@ -18,8 +18,13 @@ HAND_LOWER: np.ndarray = np.zeros(NUM_HAND_JOINTS)
 HAND_UPPER: np.ndarray = np.ones(NUM_HAND_JOINTS)
 HAND_DEFAULT: np.ndarray = np.zeros(NUM_HAND_JOINTS)  # open hands
 HAND_REGISTER_FULL_SCALE: int = 1000
+# Joint angle (rad) of each actuated joint at closure 1, per HAND_ACTUATORS entry: the four finger
+# proximal joints, the thumb bend and the thumb rotation (the RH56DFX ranges, as in MuJoCo Menagerie's
+# inspire_hand). The closure <-> angle map is linear: angle = closure * closed angle.
+HAND_CLOSED_ANGLE_PER_HAND: tuple[float, ...] = (1.62, 1.62, 1.62, 1.62, 0.68, 1.30)
+HAND_CLOSED_ANGLE: np.ndarray = np.tile(np.array(HAND_CLOSED_ANGLE_PER_HAND), 2)
 
-for _arr in (HAND_LOWER, HAND_UPPER, HAND_DEFAULT):
+for _arr in (HAND_LOWER, HAND_UPPER, HAND_DEFAULT, HAND_CLOSED_ANGLE):
     _arr.setflags(write=False)
 
 
@@ -31,3 +36,13 @@ def closure_to_register(closure: np.ndarray) -> np.ndarray:
 def register_to_closure(register: np.ndarray) -> np.ndarray:
     """Inspire angle registers to closure fractions."""
     return 1.0 - np.clip(np.asarray(register, dtype=np.float64), 0, HAND_REGISTER_FULL_SCALE) / HAND_REGISTER_FULL_SCALE
+
+
+def closure_to_angle(closure: np.ndarray) -> np.ndarray:
+    """Closure fractions (12,) to the actuated joint angles (rad) of the simulated hands (clipped to [0, 1])."""
+    return np.clip(closure, 0.0, 1.0) * HAND_CLOSED_ANGLE
+
+
+def angle_to_closure(angle: np.ndarray) -> np.ndarray:
+    """Actuated joint angles (12,) of the simulated hands to closure fractions (not clipped: contact may overshoot)."""
+    return np.asarray(angle, dtype=np.float64) / HAND_CLOSED_ANGLE

@@ -17,7 +17,12 @@ import numpy as np
 from omniclone.embodiment import head as H
 from omniclone.embodiment.assets import g1_mjcf_path
 from omniclone.embodiment.bodies import ANCHOR_BODY, FOOT_GEOM_PATTERN, PELVIS_IMU_SITE
-from omniclone.embodiment.g1 import ARMATURE, DEFAULT_JOINT_POS, DEFAULT_ROOT_HEIGHT, EFFORT_LIMIT, JOINT_NAMES, KD, KP
+from omniclone.embodiment.g1 import ARMATURE, DEFAULT_JOINT_POS, DEFAULT_ROOT_HEIGHT, EFFORT_LIMIT, JOINT_NAMES, KD, KP, ROOT_JOINT_NAME
+from omniclone.embodiment.hand_model import HAND_ACTUATED_JOINTS, add_hands
+from omniclone.embodiment.hands import HAND_DEFAULT, HAND_JOINT_NAMES, closure_to_angle
+from omniclone.embodiment.spec_tools import add_position_actuator
+from omniclone.embodiment.task_layout import EMPTY_SCENE, check_scene_name
+from omniclone.embodiment.task_scene import TASK_CONAFFINITY, add_task_objects
 from omniclone.embodiment.timing import PHYSICS_DT
 from omniclone.embodiment.visual_meshes import DEFAULT_KEEP_FRACTION, decimated_mesh
 
@@ -39,13 +44,26 @@ HEAD_ACTUATOR_PREFIX: str = "head_"
 
 @dataclass(frozen=True)
 class SceneOptions:
-    """What to build around the robot. Defaults give the deployed robot; `with_head=False` gives mjlab's body."""
+    """What to build around the robot. Defaults give the deployed robot; `with_head=False` gives mjlab's body.
+
+    `scene` names SCENE_NAMES' entry: "empty" (floor only) or a task scene (furniture, cube, target marker).
+    `hands` puts physical fingers on the wrists; None means on for task scenes, off for "empty".
+    """
 
     with_head: bool = True
     with_floor_texture: bool = True
     visual_mesh_fraction: float | None = DEFAULT_KEEP_FRACTION  # None keeps the full STL meshes
     offscreen_width: int = H.HEAD_CAMERA_WIDTH
     offscreen_height: int = H.HEAD_CAMERA_HEIGHT
+    scene: str = EMPTY_SCENE
+    hands: bool | None = None
+
+    def __post_init__(self) -> None:
+        check_scene_name(self.scene)
+
+    @property
+    def with_hands(self) -> bool:
+        return self.scene != EMPTY_SCENE if self.hands is None else self.hands
 
 
 def build_g1_spec(options: SceneOptions = SceneOptions()) -> mujoco.MjSpec:
@@ -58,16 +76,36 @@ def build_g1_spec(options: SceneOptions = SceneOptions()) -> mujoco.MjSpec:
     _add_imu_orientation(spec)
     if options.with_head:
         _add_head(spec)
-    _add_default_keyframe(spec, options.with_head)
+    if options.with_hands:
+        add_hands(spec)
+        _set_grasp_contacts(spec)
+    if options.scene != EMPTY_SCENE:
+        add_task_objects(spec, options.scene)
+        spec.geom(FLOOR_GEOM_NAME).conaffinity = TASK_CONAFFINITY  # hands touch the floor too
     _set_visual(spec, options)
     if options.visual_mesh_fraction is not None:
         _decimate_visual_meshes(spec, options.visual_mesh_fraction)
+    if options.with_hands or options.scene != EMPTY_SCENE:
+        _add_default_keyframe_by_name(spec, options.with_head, options.with_hands)
+    else:
+        _add_default_keyframe(spec, options.with_head)
     return spec
 
 
 def build_g1_model(options: SceneOptions = SceneOptions()) -> mujoco.MjModel:
     """The compiled G1 scene."""
     return build_g1_spec(options).compile()
+
+
+# With fingers, contacts use elliptic friction cones with impratio 10: a carried cube then creeps < 2 mm out of
+# the grasp, where mjlab's pyramidal cones let it slide ~1.5 cm in a 1.5 s carry and drop it (docs/task_scenes.md).
+GRASP_CONE = mujoco.mjtCone.mjCONE_ELLIPTIC
+GRASP_IMPRATIO: float = 10.0
+
+
+def _set_grasp_contacts(spec: mujoco.MjSpec) -> None:
+    spec.option.cone = GRASP_CONE
+    spec.option.impratio = GRASP_IMPRATIO
 
 
 def _set_options(spec: mujoco.MjSpec) -> None:
@@ -102,25 +140,8 @@ def _apply_collision_policy(spec: mujoco.MjSpec) -> None:
 
 def _add_joint_actuators(spec: mujoco.MjSpec) -> None:
     for i, name in enumerate(JOINT_NAMES):
-        _add_position_actuator(spec, name, name, KP[i], KD[i], EFFORT_LIMIT[i])
+        add_position_actuator(spec, name, name, KP[i], KD[i], EFFORT_LIMIT[i])
         spec.joint(name).armature = float(ARMATURE[i])
-
-
-def _add_position_actuator(spec: mujoco.MjSpec, name: str, joint: str, kp: float, kd: float, effort: float):
-    """A MuJoCo <position> actuator: tau = clip(kp (ctrl - q) - kd qdot, +-effort), at every physics step."""
-    act = spec.add_actuator(name=name, target=joint)
-    act.trntype = mujoco.mjtTrn.mjTRN_JOINT
-    act.dyntype = mujoco.mjtDyn.mjDYN_NONE
-    act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-    act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-    act.gainprm[0] = kp
-    act.biasprm[1] = -kp
-    act.biasprm[2] = -kd
-    act.inheritrange = 0.0
-    act.ctrllimited = False  # setpoints beyond the joint range are allowed; the force is clipped
-    act.forcelimited = True
-    act.forcerange[:] = np.array([-effort, effort])
-    return act
 
 
 def _add_floor(spec: mujoco.MjSpec, textured: bool) -> None:
@@ -186,7 +207,7 @@ def _add_head(spec: mujoco.MjSpec) -> None:
         fovy=H.HEAD_CAMERA_FOVY_DEG,
     )
     for joint in H.HEAD_JOINT_NAMES:
-        _add_position_actuator(spec, HEAD_ACTUATOR_PREFIX + joint.removeprefix("head_"), joint, H.HEAD_KP, H.HEAD_KD, H.HEAD_EFFORT_LIMIT)
+        add_position_actuator(spec, HEAD_ACTUATOR_PREFIX + joint.removeprefix("head_"), joint, H.HEAD_KP, H.HEAD_KD, H.HEAD_EFFORT_LIMIT)
         spec.joint(joint).armature = H.HEAD_ARMATURE
 
 
@@ -197,6 +218,23 @@ def _add_default_keyframe(spec: mujoco.MjSpec, with_head: bool) -> None:
         qpos += H.HEAD_DEFAULT.tolist()
         ctrl += H.HEAD_DEFAULT.tolist()
     spec.add_key(name="default", qpos=qpos, ctrl=ctrl)
+
+
+def _add_default_keyframe_by_name(spec: mujoco.MjSpec, with_head: bool, with_hands: bool) -> None:
+    """The default keyframe of a scene whose qpos interleaves other joints with the robot's (hands, objects)."""
+    m = spec.compile()
+    qpos, ctrl = m.qpos0.copy(), np.zeros(m.nu)
+    root = int(m.joint(ROOT_JOINT_NAME).qposadr[0])
+    qpos[root : root + 7] = [0.0, 0.0, DEFAULT_ROOT_HEIGHT, 1.0, 0.0, 0.0, 0.0]
+    named = list(zip(JOINT_NAMES, JOINT_NAMES, DEFAULT_JOINT_POS))
+    if with_head:
+        named += [(j, HEAD_ACTUATOR_PREFIX + j.removeprefix("head_"), v) for j, v in zip(H.HEAD_JOINT_NAMES, H.HEAD_DEFAULT)]
+    if with_hands:
+        named += list(zip(HAND_ACTUATED_JOINTS, HAND_JOINT_NAMES, closure_to_angle(HAND_DEFAULT)))
+    for joint, actuator, value in named:
+        qpos[m.joint(joint).qposadr[0]] = value
+        ctrl[m.actuator(actuator).id] = value
+    spec.add_key(name="default", qpos=qpos.tolist(), ctrl=ctrl.tolist())
 
 
 def _decimate_visual_meshes(spec: mujoco.MjSpec, keep_fraction: float) -> None:

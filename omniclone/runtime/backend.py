@@ -93,6 +93,8 @@ class BackendConfig:
     hand_time_constant_s: float = 0.1
     control_thread_priority: int = 10  # the sim camera thread runs one below it
     sim_clock: str = "wall"
+    scene: str = "empty"  # sim scene: empty or a task scene (embodiment.task_layout.SCENE_NAMES)
+    scene_seed: int = 0
     unitree: UnitreeBackendConfig = field(default_factory=UnitreeBackendConfig)
 
 

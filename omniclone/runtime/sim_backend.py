@@ -19,8 +19,15 @@ given pose at rest, its clock moved on by one control period (so the new pose is
 than every earlier capture), and a head-camera frame is captured at once: samples of the new pose
 are never blended with images of the old one.
 
-Hands: the G1's MJCF has no hands, so the two Inspire hands are simulated as commanded-position
-actuators with a first-order response, h' = (u - h) / tau (tau = `hand_time_constant_s`).
+Hands: in a task scene (`scene`) the two Inspire-like hands have physical fingers, position-controlled
+from the 12 closures, and grasp by contact (`embodiment.hand_model`). In the empty scene the G1's MJCF
+has no hands, so they are simulated as commanded-position actuators with a first-order response,
+h' = (u - h) / tau (tau = `hand_time_constant_s`).
+
+Task scenes: each episode has its own layout (`embodiment.task_layout.sample_layout(scene, seed)`),
+applied at connect and by `reset_pose(frame, layout)`; furniture and target move in the model, so
+every capture carries them to the render worker (`sim.render_process.scene_pose`). `task_outcome()`
+scores the episode by the scene's success rule (`sim.task_success`).
 """
 
 from __future__ import annotations
@@ -42,10 +49,13 @@ from omniclone.embodiment import head as H
 from omniclone.embodiment.hands import HAND_DEFAULT
 from omniclone.embodiment.state import RobotState
 from omniclone.embodiment.actuation import MJLAB_ACTUATION, ActuationModel
+from omniclone.embodiment.task_layout import EMPTY_SCENE, TaskLayout, check_scene_name, sample_layout
+from omniclone.embodiment.task_scene import task_geom_ids
 from omniclone.embodiment.timing import CAMERA_HZ, POLICY_DT
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.sim.g1sim import G1Sim, G1SimConfig
-from omniclone.sim.render_process import RenderProcess
+from omniclone.sim.render_process import RenderProcess, scene_pose
+from omniclone.sim.task_success import TaskOutcome, task_outcome
 
 FALL_HEIGHT_M = 0.45  # pelvis below this: the simulated robot is on the floor (a fall, in stats and replays)
 
@@ -101,9 +111,12 @@ class SimBackend:
 
     def __init__(self, camera: str = "render", camera_hz: float = CAMERA_HZ, hand_time_constant_s: float = 0.1,
                  height: int = H.HEAD_CAMERA_HEIGHT, width: int = H.HEAD_CAMERA_WIDTH, camera_priority: int = 0,
-                 camera_process: bool = True, capture_depth: int = 3, actuation: ActuationModel = MJLAB_ACTUATION) -> None:
+                 camera_process: bool = True, capture_depth: int = 3, actuation: ActuationModel = MJLAB_ACTUATION,
+                 scene: str = EMPTY_SCENE, scene_seed: int = 0) -> None:
         if camera not in CAMERA_MODES:
             raise ValueError(f"omniclone_g1 sim: camera must be one of {CAMERA_MODES}, got {camera!r}")
+        self.scene = check_scene_name(scene, "sim back-end: scene")
+        self.layout: TaskLayout | None = None if scene == EMPTY_SCENE else sample_layout(scene, scene_seed)
         self.camera_mode = camera
         self.actuation = actuation  # the controller's PD gains, torque limits, physics step and damping
         self.camera_priority = camera_priority  # SCHED_FIFO priority of the camera thread (0: normal)
@@ -113,6 +126,7 @@ class SimBackend:
         self.camera: FrameTimeline | None = None if camera == "none" else FrameTimeline()
         self.hands = FirstOrderHands(hand_time_constant_s)
         self.sim: G1Sim | None = None
+        self._movable = np.zeros(0, dtype=np.int64)  # the task scene's geoms that move between episodes
         self._capture_depth = capture_depth
         self._capture = _Capture(capture_depth)
         self._thread: threading.Thread | None = None
@@ -130,8 +144,9 @@ class SimBackend:
     # -- lifecycle --------------------------------------------------------------------------------
 
     def connect(self) -> None:
-        self.sim = G1Sim(G1SimConfig(decimation=1, actuation=self.actuation))
-        self.sim.reset()
+        self.sim = G1Sim(G1SimConfig(decimation=1, actuation=self.actuation, scene=self.scene))
+        self.sim.reset(layout=self.layout)
+        self._movable = np.asarray(task_geom_ids(self.sim.model), dtype=np.int64)
         self._next_capture = 0
         if self.camera is not None:
             # One llvmpipe thread: on a small CPU, Mesa's default (one per core) steals the control
@@ -167,16 +182,24 @@ class SimBackend:
         return self.sim.state()
 
     def read_hands(self) -> np.ndarray:
-        return self.hands.pos.copy()
+        return self.sim.hand_closures() if self.sim.has_hands else self.hands.pos.copy()
 
     def write_targets(self, targets: Targets) -> None:
         # G1Sim is built with decimation 1, so each step is one physics step and a capture can fall
         # between the physics steps of a control period.
+        physical = self.sim.has_hands
+        hands = targets.hands if physical else None  # the fingers' setpoints hold for the period once written
         for _ in range(self.actuation.decimation):
-            self.sim.step(targets.joints, targets.head)
+            self.sim.step(targets.joints, targets.head, hands)
+            hands = None
             self._maybe_capture()
-        self.hands.step(targets.hands, POLICY_DT)
+        if not physical:
+            self.hands.step(targets.hands, POLICY_DT)
         self._watch_for_falls()
+
+    def task_outcome(self) -> TaskOutcome | None:
+        """The current episode scored by its task's success rule (None in the empty scene)."""
+        return None if self.layout is None else task_outcome(self.sim, self.layout)
 
     def _watch_for_falls(self) -> None:
         z = float(self.sim.data.qpos[2])
@@ -185,15 +208,20 @@ class SimBackend:
             self.fall_times.append(self.sim.time)
         self._down = z < FALL_HEIGHT_M
 
-    def reset_pose(self, frame: ReferenceFrame | None = None) -> None:
-        """Put the robot into `frame` (None: the default standing pose), at rest, one control period later."""
+    def reset_pose(self, frame: ReferenceFrame | None = None, layout: TaskLayout | None = None) -> None:
+        """Put the robot into `frame` (None: the default standing pose), at rest, one control period later; in a
+        task scene the cube, furniture and target go to `layout` (None: the current episode's layout again)."""
         t = self.sim.time
-        self.sim.reset(frame, head=frame.head_pos if frame is not None else None)
+        if layout is not None:
+            if self.layout is None or layout.task != self.scene:
+                raise ValueError(f"sim back-end: a {layout.task} layout does not fit the {self.scene} scene")
+            self.layout = layout
+        self.sim.reset(frame, head=frame.head_pos if frame is not None else None, layout=self.layout)
         self.sim.data.time = t + POLICY_DT
         self.hands.pos = HAND_DEFAULT.copy() if frame is None or frame.hand_pos is None else np.asarray(frame.hand_pos, dtype=np.float64).copy()
         if self.camera is not None:
             if self.sim.time + 1e-9 < self._next_capture / self.camera_hz:  # the next capture is brought forward to now
-                self._capture.put(self._next_capture, self.sim.time, self.sim.data.qpos.copy())
+                self._capture.put(self._next_capture, self.sim.time, self._pose())
                 self.capture_times.append(self.sim.time)
                 self._next_capture += 1
             else:
@@ -218,9 +246,13 @@ class SimBackend:
             return
         t = self.sim.time
         if t + 1e-9 >= self._next_capture / self.camera_hz:
-            self._capture.put(self._next_capture, t, self.sim.data.qpos.copy())
+            self._capture.put(self._next_capture, t, self._pose())
             self.capture_times.append(t)
             self._next_capture += 1
+
+    def _pose(self) -> np.ndarray:
+        """What the camera thread renders: qpos and the task scene's movable geoms (`render_process.scene_pose`)."""
+        return scene_pose(self.sim.model, self.sim.data, self._movable)
 
     def _camera_loop(self, ready: threading.Event) -> None:
         renderer = None
@@ -230,7 +262,7 @@ class SimBackend:
             model = self.sim.model
             data = None
             if self.camera_mode == "render" and self.camera_process:
-                renderer = RenderProcess(model, H.HEAD_CAMERA_NAME, height, width, configure=_normal_scheduling)
+                renderer = RenderProcess(model, H.HEAD_CAMERA_NAME, height, width, configure=_normal_scheduling, movable_geoms=self._movable)
                 self.render_pid = renderer.pid
             elif self.camera_mode == "render":
                 data = mujoco.MjData(model)  # this thread's own: the control thread steps the sim's
@@ -245,7 +277,7 @@ class SimBackend:
                 if isinstance(renderer, RenderProcess):
                     image = renderer.render(qpos)
                 elif renderer is not None:
-                    data.qpos[:] = qpos
+                    data.qpos[:] = qpos[: model.nq]  # the model is this process's own: its movable geoms are already in place
                     mujoco.mj_kinematics(model, data)
                     mujoco.mj_comPos(model, data)
                     mujoco.mj_camlight(model, data)
@@ -280,4 +312,4 @@ def from_config(config: Any, actuation: ActuationModel = MJLAB_ACTUATION) -> Sim
                       camera_priority=max(0, getattr(config, "control_thread_priority", 0) - 1),
                       camera_process=getattr(config, "camera_process", True),
                       capture_depth=16 if getattr(config, "sim_clock", "wall") == "lockstep" else 3,  # lock-step waits for frames, never drops them
-                      actuation=actuation)
+                      actuation=actuation, scene=getattr(config, "scene", EMPTY_SCENE), scene_seed=getattr(config, "scene_seed", 0))

@@ -1,6 +1,6 @@
 """`G1Sim`: the G1 in MuJoCo's C runtime, stepped with PD targets at the policy rate.
 
-One `step` applies 29 joint targets (and optionally 2 head targets) and advances
+One `step` applies 29 joint targets (and optionally 2 head targets and 12 hand closures) and advances
 `DECIMATION` physics steps of `PHYSICS_DT`; MuJoCo's position actuators compute
 tau = clip(kp (q* - q) - kd qdot, +-effort) at every physics step, as in mjlab.
 """
@@ -17,8 +17,12 @@ from omniclone.embodiment import head as H
 from omniclone.embodiment.actuation import MJLAB_ACTUATION, ActuationModel, configure_model
 from omniclone.embodiment.bodies import BODY_NAMES
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, DEFAULT_ROOT_HEIGHT, JOINT_NAMES, ROOT_JOINT_NAME
+from omniclone.embodiment.hand_model import HAND_ACTUATED_JOINTS
+from omniclone.embodiment.hands import HAND_DEFAULT, HAND_JOINT_NAMES, angle_to_closure, closure_to_angle
 from omniclone.embodiment.scene import IMU_ACC_SENSOR, IMU_GYRO_SENSOR, IMU_QUAT_SENSOR, SceneOptions, build_g1_model
 from omniclone.embodiment.state import RobotState
+from omniclone.embodiment.task_layout import EMPTY_SCENE, TaskLayout, sample_layout
+from omniclone.embodiment.task_scene import OBJECT_JOINT, apply_layout, task_of_model
 from omniclone.motion.frame import ReferenceFrame
 
 
@@ -30,6 +34,12 @@ class G1SimConfig:
     decimation: int | None = None  # physics steps per `step`; None: the actuation model's
     with_body_states: bool = True  # fill RobotState.body_* (privileged, cheap in simulation)
     actuation: ActuationModel | None = None  # PD gains, torque limits, time step, damping; None: the model as built (mjlab's)
+    scene: str = EMPTY_SCENE  # SCENE_NAMES: "empty" or a task scene (furniture, cube, target)
+    hands: bool | None = None  # physical fingers; None: on for task scenes, off for "empty"
+
+    @property
+    def scene_options(self) -> SceneOptions:
+        return SceneOptions(with_head=self.with_head, scene=self.scene, hands=self.hands)
 
     @property
     def steps_per_control(self) -> int:
@@ -41,7 +51,7 @@ class G1Sim:
 
     def __init__(self, config: G1SimConfig = G1SimConfig(), model: mujoco.MjModel | None = None) -> None:
         self.config = config
-        self.model = model if model is not None else build_g1_model(SceneOptions(with_head=config.with_head))
+        self.model = model if model is not None else build_g1_model(config.scene_options)
         if config.actuation is not None:
             configure_model(self.model, config.actuation)
         self.actuation = config.actuation or MJLAB_ACTUATION
@@ -66,6 +76,15 @@ class G1Sim:
             self._head_qpos = np.array([m.joint(n).qposadr[0] for n in H.HEAD_JOINT_NAMES])
             self._head_qvel = np.array([m.joint(n).dofadr[0] for n in H.HEAD_JOINT_NAMES])
             self._head_ctrl = np.array([m.actuator("head_" + n.removeprefix("head_")).id for n in H.HEAD_JOINT_NAMES])
+        self.has_hands = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, HAND_JOINT_NAMES[0]) >= 0
+        if self.has_hands:
+            self._hand_qpos = np.array([m.joint(n).qposadr[0] for n in HAND_ACTUATED_JOINTS])
+            self._hand_ctrl = _as_slice(np.array([m.actuator(n).id for n in HAND_JOINT_NAMES]))
+        self.task = task_of_model(m)  # None for the empty scene
+        self.layout: TaskLayout | None = None
+        if self.task is not None:
+            j = m.joint(OBJECT_JOINT)
+            self._obj_qpos, self._obj_qvel = int(j.qposadr[0]), int(j.dofadr[0])
         self._sensor = {
             name: slice(int(m.sensor(name).adr[0]), int(m.sensor(name).adr[0] + m.sensor(name).dim[0]))
             for name in (IMU_QUAT_SENSOR, IMU_GYRO_SENSOR, IMU_ACC_SENSOR)
@@ -90,9 +109,20 @@ class G1Sim:
 
     # -- reset and kinematic placement -----------------------------------------------------------------
 
-    def reset(self, frame: ReferenceFrame | None = None, *, head: np.ndarray | None = None) -> RobotState:
-        """Reset to a reference frame (root pose, joints, velocities) or to the default standing pose."""
+    def reset(self, frame: ReferenceFrame | None = None, *, head: np.ndarray | None = None, layout: TaskLayout | None = None) -> RobotState:
+        """Reset to a reference frame (root pose, joints, velocities) or to the default standing pose.
+
+        In a task scene `layout` places furniture, cube and target (None: the task's seed-0 layout), and
+        the hands open; in the empty scene `layout` must be None.
+        """
         mujoco.mj_resetData(self.model, self.data)
+        if self.task is not None:
+            self.layout = layout if layout is not None else sample_layout(self.task, 0)
+            apply_layout(self.model, self.data, self.layout)
+        elif layout is not None:
+            raise ValueError("a layout needs a task scene; this G1Sim was built for the empty scene")
+        if self.has_hands:
+            self.data.ctrl[self._hand_ctrl] = closure_to_angle(HAND_DEFAULT)
         if frame is None:
             self._write_pose(np.array([0.0, 0.0, DEFAULT_ROOT_HEIGHT]), np.array([1.0, 0, 0, 0]), DEFAULT_JOINT_POS)
             pd = DEFAULT_JOINT_POS
@@ -134,11 +164,13 @@ class G1Sim:
 
     # -- stepping ------------------------------------------------------------------------------------
 
-    def step(self, pd_targets: np.ndarray, head_targets: np.ndarray | None = None) -> None:
-        """Hold joint position targets (29,) for one control period (decimation physics steps)."""
+    def step(self, pd_targets: np.ndarray, head_targets: np.ndarray | None = None, hand_targets: np.ndarray | None = None) -> None:
+        """Hold joint position targets (29,), head targets (2,) and hand closures (12,) for one control period."""
         self.data.ctrl[self._jc] = pd_targets
         if head_targets is not None and self.has_head:
             self.data.ctrl[self._head_ctrl] = np.clip(head_targets, H.HEAD_LOWER, H.HEAD_UPPER)
+        if hand_targets is not None and self.has_hands:
+            self.data.ctrl[self._hand_ctrl] = closure_to_angle(hand_targets)
         mujoco.mj_step(self.model, self.data, nstep=self.decimation)
         self._stale = True
 
@@ -197,6 +229,28 @@ class G1Sim:
     @property
     def pd_targets(self) -> np.ndarray:
         return self.data.ctrl[self._joint_ctrl].copy()
+
+    def hand_closures(self) -> np.ndarray:
+        """The 12 measured closures (HAND_JOINT_NAMES order) from the actuated finger and thumb joint angles."""
+        if not self.has_hands:
+            raise RuntimeError("this G1Sim has no physical hands (G1SimConfig.hands)")
+        return angle_to_closure(self.data.qpos[self._hand_qpos])
+
+    def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The task cube's centre position (3,) and orientation quaternion w x y z (4,), in the world frame."""
+        a = self._task_qpos_adr()
+        return self.data.qpos[a : a + 3].copy(), self.data.qpos[a + 3 : a + 7].copy()
+
+    def object_velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """The task cube's linear (world frame) and angular (body frame) velocity, (3,) each."""
+        self._task_qpos_adr()
+        v = self._obj_qvel
+        return self.data.qvel[v : v + 3].copy(), self.data.qvel[v + 3 : v + 6].copy()
+
+    def _task_qpos_adr(self) -> int:
+        if self.task is None:
+            raise RuntimeError("the empty scene has no task object (G1SimConfig.scene)")
+        return self._obj_qpos
 
     # -- rendering -----------------------------------------------------------------------------------
 

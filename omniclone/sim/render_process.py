@@ -8,8 +8,11 @@ while it waits it holds no GIL.
 
 Protocol: the parent writes one start byte once it has set the worker's scheduling, the worker
 answers a ready byte once its GL context exists; then each request is the sequence number (uint64)
-and qpos (float64 x nq), each reply the same sequence number and the worker's render seconds
-(float64) after the image is in the buffer. One request is in flight at a time.
+and the scene pose (float64: qpos, then the position and size of each movable geom, see
+`scene_pose`), each reply the same sequence number and the worker's render seconds (float64) after
+the image is in the buffer. One request is in flight at a time. Movable geoms are those the parent
+moves in its model between episodes (a task scene's furniture and target marker): the worker's copy
+of the model follows them with every pose.
 """
 
 from __future__ import annotations
@@ -60,13 +63,16 @@ class RenderProcess:
     """Renders `camera` of `model` for given poses in a worker process; `render(qpos)` blocks for the image."""
 
     def __init__(self, model: mujoco.MjModel, camera: str, height: int, width: int,
-                 configure=None, start_timeout_s: float = 60.0) -> None:
-        """`configure(pid)` is called on the worker before it creates its GL context (e.g. to set its priority)."""
+                 configure=None, start_timeout_s: float = 60.0, movable_geoms=()) -> None:
+        """`configure(pid)` is called on the worker before it creates its GL context (e.g. to set its priority);
+        `movable_geoms`: ids of geoms whose position and size each pose carries (`scene_pose`)."""
         if height <= 0 or width <= 0:
             raise ValueError(f"render process: height and width must be positive, got {height}x{width}")
         if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
             raise ValueError(f"render process: the model has no camera named {camera!r}")
         self.nq = model.nq
+        self.movable_geoms = np.asarray(movable_geoms, dtype=np.int64)
+        self.pose_size = pose_size(model, self.movable_geoms)
         self.shape = (height, width, 3)
         self.seq = 0
         self.render_seconds = 0.0  # worker-side seconds of the latest frame
@@ -78,7 +84,8 @@ class RenderProcess:
         self._image = np.memmap(image_path, dtype=np.uint8, mode="r", shape=self.shape)
         self._proc = subprocess.Popen(
             [sys.executable, "-m", "omniclone.sim.render_process", "--model", str(model_path), "--image", str(image_path),
-             "--camera", camera, "--height", str(height), "--width", str(width)],
+             "--camera", camera, "--height", str(height), "--width", str(width),
+             "--geoms", ",".join(str(int(g)) for g in self.movable_geoms)],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0, env=os.environ.copy(),
         )
         self.pid = self._proc.pid
@@ -108,10 +115,11 @@ class RenderProcess:
         return f"exit code {code}"
 
     def render(self, qpos: np.ndarray) -> np.ndarray:
-        """The RGB image (H, W, 3) uint8 of the camera at pose `qpos` (a copy the caller owns)."""
+        """The RGB image (H, W, 3) uint8 of the camera at scene pose `qpos` (`scene_pose`; just qpos without
+        movable geoms) — a copy the caller owns."""
         qpos = np.ascontiguousarray(qpos, dtype=np.float64)
-        if qpos.shape != (self.nq,):
-            raise ValueError(f"render process: qpos must have shape ({self.nq},), got {qpos.shape}")
+        if qpos.shape != (self.pose_size,):
+            raise ValueError(f"render process: the pose must have shape ({self.pose_size},) (qpos and {len(self.movable_geoms)} movable geoms), got {qpos.shape}")
         self.seq += 1
         try:
             self._proc.stdin.write(struct.pack("<Q", self.seq) + qpos.tobytes())
@@ -144,7 +152,27 @@ class RenderProcess:
         self.close()
 
 
-def _serve(model_path: str, image_path: str, camera: str, height: int, width: int) -> int:
+def pose_size(model: mujoco.MjModel, movable_geoms) -> int:
+    """Length of a scene pose: nq, and 6 (position, size) per movable geom."""
+    return int(model.nq + 6 * len(movable_geoms))
+
+
+def scene_pose(model: mujoco.MjModel, data: mujoco.MjData, movable_geoms) -> np.ndarray:
+    """What a render needs of a moment: qpos, then the movable geoms' positions and sizes (a copy)."""
+    if len(movable_geoms) == 0:
+        return data.qpos.copy()
+    return np.concatenate([data.qpos, model.geom_pos[movable_geoms].ravel(), model.geom_size[movable_geoms].ravel()])
+
+
+def _apply_pose(model: mujoco.MjModel, data: mujoco.MjData, pose: np.ndarray, geoms: np.ndarray) -> None:
+    nq, n = model.nq, len(geoms)
+    data.qpos[:] = pose[:nq]
+    if n:
+        model.geom_pos[geoms] = pose[nq : nq + 3 * n].reshape(n, 3)
+        model.geom_size[geoms] = pose[nq + 3 * n :].reshape(n, 3)
+
+
+def _serve(model_path: str, image_path: str, camera: str, height: int, width: int, geoms: np.ndarray) -> int:
     """The worker: wait for the start byte, make the renderer, then render each requested pose into the buffer."""
     stdin, stdout = sys.stdin.fileno(), sys.stdout.fileno()
     if os.read(stdin, 1) != _START:
@@ -153,7 +181,7 @@ def _serve(model_path: str, image_path: str, camera: str, height: int, width: in
     data = mujoco.MjData(model)
     image = np.memmap(image_path, dtype=np.uint8, mode="r+", shape=(height, width, 3))
     renderer = mujoco.Renderer(model, height, width)
-    request = 8 + 8 * model.nq
+    request = 8 + 8 * pose_size(model, geoms)
     _write_all(stdout, _READY)
     try:
         while True:
@@ -163,7 +191,7 @@ def _serve(model_path: str, image_path: str, camera: str, height: int, width: in
                 return 0
             start = time.perf_counter()
             seq = struct.unpack_from("<Q", message)[0]
-            data.qpos[:] = np.frombuffer(message, dtype=np.float64, offset=8)
+            _apply_pose(model, data, np.frombuffer(message, dtype=np.float64, offset=8), geoms)
             mujoco.mj_kinematics(model, data)
             mujoco.mj_comPos(model, data)
             mujoco.mj_camlight(model, data)
@@ -181,8 +209,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--camera", required=True)
     parser.add_argument("--height", type=int, required=True)
     parser.add_argument("--width", type=int, required=True)
+    parser.add_argument("--geoms", default="", help="comma-separated ids of the movable geoms")
     args = parser.parse_args(argv)
-    return _serve(args.model, args.image, args.camera, args.height, args.width)
+    geoms = np.array([int(g) for g in args.geoms.split(",") if g], dtype=np.int64)
+    return _serve(args.model, args.image, args.camera, args.height, args.width, geoms)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,10 @@ the view:
 - features: a recipe may keep only some groups (VLAs with a 32-dim state/action limit, SmolVLA and
   pi0.5, take the 31 upper-body dimensions): the view's parquet files, `info.json`, statistics and
   `modality.json` hold just those columns, in the dataset's order;
-- the videos and unchanged data files are symbolic links to the dataset; nothing of it is modified.
+- images: a recipe may set `images.size: [H, W]`: the view's videos are then copies of the dataset's with
+  every frame area-averaged to that size (a vision policy a CPU can train and serve), and `vla-serve`
+  resizes the live camera the same way;
+- the videos (unless resized) and unchanged data files are symbolic links to the dataset; nothing of it is modified.
 
 After training, every checkpoint gets `omniclone_features.json` naming its state and action columns,
 which `vla-serve` reads to map the policy onto the robot's command.
@@ -36,7 +39,7 @@ import yaml
 from omniclone.collect.layout import ACTION_NAMES, GROUPS, STATE_NAMES
 from omniclone.vla.lerobot_policy import ACTION_KEY, FEATURES_FILE, STATE_KEY
 
-RECIPE_KEYS = frozenset({"name", "description", "policy", "train", "features", "normalization", "hub_weights", "serve", "notes",
+RECIPE_KEYS = frozenset({"name", "description", "policy", "train", "features", "normalization", "hub_weights", "serve", "notes", "images",
                          "isaac_gr00t"})
 ISAAC_GR00T_FINETUNE: str = "gr00t/experiment/launch_finetune.py"  # Isaac-GR00T's post-training entry (N1.6 and later)
 STAT_KEYS_RANGES = (("min", "max"), ("q01", "q99"), ("q10", "q90"))
@@ -60,6 +63,7 @@ class Recipe:
     serve: dict[str, Any] = field(default_factory=dict)
     description: str = ""
     isaac_gr00t: dict[str, Any] = field(default_factory=dict)  # launch_finetune.py options (`vla-train --trainer isaac-gr00t`)
+    image_size: tuple[int, int] | None = None  # images.size: the view's videos resized to (H, W); None: as recorded
 
     @property
     def policy_type(self) -> str:
@@ -75,6 +79,14 @@ def _groups(value: Any, path: Path, key: str) -> list[str]:
     if unknown:
         raise RecipeError(f"{path}: features.{key} names unknown groups {unknown}; expected groups of {', '.join(GROUPS)}")
     return sorted(value, key=list(GROUPS).index)  # the dataset's column order
+
+
+def _image_size(value: Any, path: Path) -> tuple[int, int] | None:
+    if value is None:
+        return None
+    if not (isinstance(value, list) and len(value) == 2 and all(isinstance(v, int) and v > 0 and v % 2 == 0 for v in value)):
+        raise RecipeError(f"{path}: images.size must be [HEIGHT, WIDTH], two positive even integers (H.264), got {value!r}")
+    return int(value[0]), int(value[1])
 
 
 def load_recipe(path: str | Path) -> Recipe:
@@ -96,7 +108,7 @@ def load_recipe(path: str | Path) -> Recipe:
             f"{path}: the policy section needs either type (a LeRobot policy type trained from scratch: act, diffusion, "
             "groot, ...) or path (pretrained weights to fine-tune, e.g. lerobot/smolvla_base), not both"
         )
-    for section in ("train", "serve", "normalization", "features", "isaac_gr00t"):
+    for section in ("train", "serve", "normalization", "features", "isaac_gr00t", "images"):
         if not isinstance(data.get(section) or {}, dict):
             raise RecipeError(f"{path}: {section} must be a mapping")
     features = data.get("features") or {}
@@ -114,6 +126,7 @@ def load_recipe(path: str | Path) -> Recipe:
         serve=dict(data.get("serve") or {}),
         description=str(data.get("description") or ""),
         isaac_gr00t=dict(data.get("isaac_gr00t") or {}),
+        image_size=_image_size((data.get("images") or {}).get("size"), path),
     )
     if recipe.std_floor < 0 or recipe.range_floor < 0:
         raise RecipeError(f"{path}: normalization floors must be >= 0")
@@ -209,7 +222,11 @@ def build_training_view(root: Path, view: Path, recipe: Recipe) -> Path:
         if item.name not in ("info.json", "stats.json", "modality.json", "episodes"):
             (shutil.copytree if item.is_dir() else shutil.copy2)(item, view / "meta" / item.name)
     stats = floored_stats(json.loads((root / "meta" / "stats.json").read_text()), recipe.std_floor, recipe.range_floor)
-    if (root / "videos").exists():
+    if (root / "videos").exists() and recipe.image_size is not None:
+        from omniclone.vla.downscale import downscale_videos
+
+        info = downscale_videos(root, view, info, recipe.image_size)
+    elif (root / "videos").exists():
         os.symlink((root / "videos").resolve(), view / "videos")
     episodes_src = root / "meta" / "episodes"
     if not subset:

@@ -131,3 +131,27 @@ def test_a_dataset_at_another_fps_than_the_control_rate_is_refused_before_anythi
     assert not root.exists()
     other = LeRobotDataset.create("test/other", 30, _features(), root=tmp_path / "other", robot_type="so100")  # not ours: untouched
     assert other.fps == 30
+
+
+def test_episode_field_providers_add_columns_to_each_episode_row(tmp_path):
+    from lerobot.datasets import LeRobotDataset
+
+    from omniclone.collect import durable
+
+    durable.install()
+    outcomes = iter([{"task_success": True, "task_seed": 3}, {"task_success": False, "task_seed": 4}])
+    provider = lambda: next(outcomes)  # noqa: E731
+    durable.EPISODE_FIELD_PROVIDERS.append(provider)
+    try:
+        root = tmp_path / "ds"
+        ds = LeRobotDataset.create("test/durable", 50, _features(), root=root, robot_type="omniclone_g1")
+        _add_episode(ds, 12, 0)
+        _add_episode(ds, 15, 1)
+        ds.finalize()
+    finally:
+        durable.EPISODE_FIELD_PROVIDERS.remove(provider)
+    episodes = _load(root).meta.episodes
+    assert list(episodes["task_success"]) == [True, False]
+    assert list(episodes["task_seed"]) == [3, 4]
+    assert list(episodes["length"]) == [12, 15]
+    assert "save_episode" not in vars(ds.meta)  # the metadata object is LeRobot's own again after each save

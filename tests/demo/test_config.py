@@ -9,7 +9,7 @@ import pytest
 from omniclone.cli import main
 from omniclone.demo import config as C
 from omniclone.demo.config import DemoConfig, DemoInputError, default_bvh, resolve_bvh
-from omniclone.demo.downscale import parse_size
+from omniclone.vla.downscale import parse_size
 
 
 @pytest.mark.parametrize("field,value,option", [

@@ -65,7 +65,7 @@ def test_record_stage_writes_a_50hz_lerobot_dataset_from_the_udp_stream(recorded
 def test_downscaled_training_copy_keeps_every_frame(recorded, tmp_path):
     from lerobot.datasets import LeRobotDataset
 
-    from omniclone.demo.downscale import downscaled_copy
+    from omniclone.vla.downscale import downscaled_copy
 
     small = downscaled_copy(Path(recorded["root"]), tmp_path / "small", (120, 160))
     ds = LeRobotDataset("omniclone/demo", root=small, video_backend="pyav")

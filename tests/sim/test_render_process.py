@@ -46,7 +46,7 @@ def test_bad_inputs_are_refused(sim):
     with pytest.raises(ValueError, match="no camera named 'nope'"):
         RenderProcess(sim.model, "nope", HEIGHT, WIDTH)
     with RenderProcess(sim.model, H.HEAD_CAMERA_NAME, HEIGHT, WIDTH) as worker:
-        with pytest.raises(ValueError, match=rf"qpos must have shape \({sim.model.nq},\)"):
+        with pytest.raises(ValueError, match=rf"pose must have shape \({sim.model.nq},\)"):
             worker.render(np.zeros(sim.model.nq + 1))
 
 
@@ -67,3 +67,26 @@ def test_closing_ends_the_worker(sim):
     worker.render(sim.data.qpos.copy())
     worker.close()
     assert proc.returncode == 0
+
+
+def test_movable_geoms_follow_the_parent_model_with_every_pose():
+    import mujoco
+
+    from omniclone.sim.render_process import scene_pose
+
+    s = G1Sim(G1SimConfig(decimation=1))
+    s.reset()
+    m = s.model
+    wrist = m.body("right_wrist_yaw_link").id
+    hand = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] == wrist and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH])
+    with RenderProcess(s.model, H.TRACKING_CAMERA_NAME, HEIGHT, WIDTH, movable_geoms=hand) as worker:
+        before = worker.render(scene_pose(s.model, s.data, hand))
+        s.model.geom_pos[hand] += [0.0, -0.3, 0.3]  # the parent moves the hand's meshes up and out to the side
+        s.set_kinematic(s.data.qpos[:3].copy(), s.data.qpos[3:7].copy(), DEFAULT_JOINT_POS)
+        moved = worker.render(scene_pose(s.model, s.data, hand))
+        here = s.render(H.TRACKING_CAMERA_NAME, HEIGHT, WIDTH).astype(int)
+        assert np.abs(moved - here).max() <= 1 and np.abs(moved - here).mean() < 1e-3  # the chase camera: rounding at a few pixels
+        assert (np.abs(moved.astype(int) - before).max(axis=-1) > 30).mean() > 0.003  # the small hand moved: ~0.6 % of the pixels change
+        with pytest.raises(ValueError, match=f"{len(hand)} movable geoms"):
+            worker.render(s.data.qpos.copy())
+    s.close()

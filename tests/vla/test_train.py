@@ -31,10 +31,10 @@ UPPER_BODY = ["waist", "left_arm", "right_arm", "left_hand", "right_hand", "head
 
 def test_every_recipe_loads_and_says_what_it_needs():
     names = {r.stem for r in RECIPES}
-    assert {"act", "diffusion", "smolvla", "pi05", "groot"} <= names
+    assert {"act", "diffusion", "smolvla", "pi05", "groot", "pick_place_act"} <= names
     for path in RECIPES:
         recipe = load_recipe(path)
-        local = recipe.name in ("act", "diffusion")
+        local = recipe.policy.get("type") in ("act", "diffusion")
         assert (recipe.hub_weights is None) == local, recipe.name
         if not local:
             assert "NEEDS HUB WEIGHTS" in path.read_text()
@@ -53,6 +53,7 @@ def test_recipe_errors_name_the_file_and_field(tmp_path):
         "policy: {type: act}\nfeatures: {state: [legs]}\n": "unknown groups",
         "policy: [1]\n": "policy section",
         "policy: {type: act\n": "not valid YAML",
+        "policy: {type: act}\nimages: {size: [95, 128]}\n": "images.size must be",
     }
     for text, message in cases.items():
         path = tmp_path / "r.yaml"
@@ -90,6 +91,25 @@ def test_an_upper_body_view_holds_just_those_columns_and_lerobot_loads_it(record
     modality = json.loads((view / "meta" / "modality.json").read_text())
     assert list(modality["state"]) == UPPER_BODY and modality["state"]["head"] == {**modality["state"]["head"], "start": 29, "end": 31}
     assert modality == view_modality(json.loads((recorded["root"] / "meta" / "modality.json").read_text()), recipe)
+
+
+@pytest.mark.slow
+def test_a_recipe_with_an_image_size_trains_on_resized_videos(recorded, tmp_path):
+    from lerobot.datasets import LeRobotDataset
+
+    recipe = load_recipe(ROOT / "recipes/vla/pick_place_act.yaml")
+    assert recipe.image_size == (96, 128)
+    view = build_training_view(recorded["root"], tmp_path / "view", recipe)
+    assert not (view / "videos").is_symlink()
+    full = LeRobotDataset("omniclone/ci_sim", root=recorded["root"], video_backend="pyav")
+    small = LeRobotDataset("omniclone/ci_sim", root=view, video_backend="pyav")
+    assert tuple(small.features["observation.images.head"]["shape"]) == (96, 128, 3)
+    a, b = full[17]["observation.images.head"], small[17]["observation.images.head"]
+    assert tuple(b.shape) == (3, 96, 128) and tuple(a.shape) == (3, 480, 640)
+    # the same picture, area-averaged: close to the full frame pooled 5 x 5 (H.264 twice adds a little error)
+    pooled = a.numpy().reshape(3, 96, 5, 128, 5).mean(axis=(2, 4))
+    assert np.abs(pooled - b.numpy()).mean() < 0.03
+    np.testing.assert_allclose(small[17]["observation.state"].numpy(), full[17]["observation.state"].numpy())
 
 
 def test_hub_weight_recipes_stop_plainly_offline_and_show_the_command(tmp_path, capsys, monkeypatch):

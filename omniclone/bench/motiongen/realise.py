@@ -28,6 +28,7 @@ BALANCE_STRIDE = 4  # the CoM shift is measured every few frames and interpolate
 FOOT_WEIGHTS = (10.0, 3.0)  # position, orientation: the soles are hard constraints in practice
 TORSO_WEIGHT = 0.3
 HAND_WEIGHT = 1.0
+HAND_ORIENTATION_WEIGHT = 0.3  # where targets give the wrists an orientation (a grasp)
 POSTURE_WEIGHT = 2e-3  # keeps redundant joints (wrists, waist) near the posture instead of drifting
 
 
@@ -46,17 +47,7 @@ class Realiser:
         self._pin = self.ik.pin
 
     def _tasks(self, tg: MotionTargets, i: int) -> list[FrameTask]:
-        wp, wo = FOOT_WEIGHTS
-        ow = np.ones(2) if tg.foot_ori_weight is None else tg.foot_ori_weight[i]
-        tasks = [FrameTask(FOOT_SITES[s], tg.foot_pos[i, s], tg.foot_quat[i, s], wp, wo * float(ow[s])) for s in (0, 1)]
-        if tg.torso_quat is not None:
-            tasks.append(FrameTask("torso_link", None, tg.torso_quat[i], 0.0, TORSO_WEIGHT))
-        if tg.hand_pos is not None:
-            for s in (0, 1):
-                w = 1.0 if tg.hand_weight is None else float(tg.hand_weight[i, s])
-                if w > 0:
-                    tasks.append(FrameTask(HANDS[s], tg.hand_pos[i, s], None, HAND_WEIGHT * w, 0.0))
-        return tasks
+        return frame_tasks(tg, i)
 
     def centre_of_mass(self, state: IKState) -> np.ndarray:
         q = self.ik.kin.to_pinocchio_q(state.root_pos, state.root_quat, state.joint_pos)
@@ -104,6 +95,25 @@ class Realiser:
         clip = MotionClip(tg.fps, root_pos, tg.root_quat, joints, name=tg.name, source="omnibench-procedural", meta=dict(tg.meta))
         foot_err, hand_err = _residuals(clip, tg)
         return Realised(clip, foot_err, hand_err)
+
+
+def frame_tasks(tg: MotionTargets, i: int, hand_pos: np.ndarray | None = None, hand_quat: np.ndarray | None = None) -> list[FrameTask]:
+    """The IK tasks of frame `i`: soles, torso, and the driven wrists; `hand_pos` (2, 3) and `hand_quat` (2, 4)
+    replace the wrists' targets (a closed-loop operator's corrected ones)."""
+    wp, wo = FOOT_WEIGHTS
+    ow = np.ones(2) if tg.foot_ori_weight is None else tg.foot_ori_weight[i]
+    tasks = [FrameTask(FOOT_SITES[s], tg.foot_pos[i, s], tg.foot_quat[i, s], wp, wo * float(ow[s])) for s in (0, 1)]
+    if tg.torso_quat is not None:
+        tasks.append(FrameTask("torso_link", None, tg.torso_quat[i], 0.0, TORSO_WEIGHT))
+    if tg.hand_pos is not None:
+        targets = tg.hand_pos[i] if hand_pos is None else hand_pos
+        for s in (0, 1):
+            w = 1.0 if tg.hand_weight is None else float(tg.hand_weight[i, s])
+            if w > 0:
+                quats = hand_quat if hand_quat is not None else None if tg.hand_quat is None else tg.hand_quat[i]
+                quat = None if quats is None else quats[s]
+                tasks.append(FrameTask(HANDS[s], targets[s], quat, HAND_WEIGHT * w, 0.0 if quat is None else HAND_ORIENTATION_WEIGHT * w))
+    return tasks
 
 
 def _smooth_shifts(shifts: np.ndarray, mask: np.ndarray, fps: float) -> np.ndarray:

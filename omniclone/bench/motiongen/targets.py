@@ -30,6 +30,7 @@ class MotionTargets:
     torso_quat: np.ndarray | None = None  # (T, 4)
     hand_pos: np.ndarray | None = None  # (T, 2, 3) wrist-yaw links
     hand_weight: np.ndarray | None = None  # (T, 2) 0 = hand free (follows the posture)
+    hand_quat: np.ndarray | None = None  # (T, 2, 4) wrist-yaw link orientations where a hand is driven; None: position only
     posture: np.ndarray = field(default=None)  # (T, 29)
     balance: np.ndarray | bool = False  # (T,) frames whose root is shifted over the feet, or all/none
     name: str = ""

@@ -32,23 +32,30 @@ def parse_size(text: str) -> tuple[int, int] | None:
 
 def downscaled_copy(root: Path, dst: Path, size: tuple[int, int]) -> Path:
     """Copy the dataset at `root` to `dst` with every video frame resized to `size` (H, W); returns `dst`."""
-    import av
-    import cv2
-
     root, dst = Path(root), Path(dst)
     if dst.exists():
         shutil.rmtree(dst)
     shutil.copytree(root, dst, ignore=shutil.ignore_patterns("videos", ".omniclone-staging"))
     info_path = dst / "meta" / "info.json"
-    info = json.loads(info_path.read_text())
+    info = downscale_videos(root, dst, json.loads(info_path.read_text()), size)
+    info_path.write_text(json.dumps(info, indent=4))
+    return dst
+
+
+def downscale_videos(root: Path, dst: Path, info: dict, size: tuple[int, int]) -> dict:
+    """Write every video of the dataset at `root` under `dst/videos`, its frames resized to `size` (H, W, area
+    averaging); returns `info` (the dataset's info.json) with the video features' shapes changed to match."""
+    import av
+    import cv2
+
     h, w = size
     for key, feature in info["features"].items():
         if feature.get("dtype") != "video":
             continue
         feature["shape"] = [h, w, feature["shape"][2]]
         feature.setdefault("info", {}).update({"video.height": h, "video.width": w})
-        for src in sorted((root / "videos" / key).rglob("*.mp4")):
-            out = dst / src.relative_to(root)
+        for src in sorted((Path(root) / "videos" / key).rglob("*.mp4")):
+            out = Path(dst) / src.relative_to(root)
             with av.open(str(src)) as container:
                 stream = container.streams.video[0]
                 fps = float(stream.average_rate)
@@ -56,5 +63,4 @@ def downscaled_copy(root: Path, dst: Path, size: tuple[int, int]) -> Path:
                     for frame in container.decode(stream):
                         image = cv2.resize(frame.to_ndarray(format="rgb24"), (w, h), interpolation=cv2.INTER_AREA)
                         writer.write(np.ascontiguousarray(image))
-    info_path.write_text(json.dumps(info, indent=4))
-    return dst
+    return info

@@ -1,0 +1,59 @@
+"""One scripted episode straight on `G1Sim` (no network, no recorder): the quick check of the operator and the tracker.
+
+The stream a robot loop gets from the teleop FIFO is modelled as it is there: the operator sends one frame per
+tick, the robot tracks what arrived a tick before, and the tracker's look-ahead repeats the newest frame.
+`omniclone task record` runs the same operator through the real path (UDP, receiver, FIFO, omniclone_g1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from omniclone.embodiment.bodies import HAND_INDICES
+from omniclone.embodiment.task_layout import TaskLayout
+from omniclone.sim.task_success import TaskOutcome, task_outcome
+from omniclone.tasks.grasp import home_wrists, right_hand_grasp
+from omniclone.tasks.operator import ScriptedOperator
+from omniclone.tasks.plan import RIGHT, plan_task
+
+SETTLE_S: float = 0.5
+
+
+@dataclass
+class EpisodeFigures:
+    outcome: TaskOutcome
+    wrist_error_at_grasp: float  # m, planned vs measured right wrist when the hand starts to close
+    cube_lift: float  # m, highest the cube rose above its start
+    fell: bool
+
+
+def run_scripted_episode(layout: TaskLayout, controller, sim, operator: ScriptedOperator | None = None) -> EpisodeFigures:
+    """The operator's episode of `layout` tracked by `controller` on a task-scene `sim` (built for the controller's actuation)."""
+    if operator is None:
+        operator = ScriptedOperator(plan_task(layout, right_hand_grasp(layout.object_edge), *home_wrists()))
+    plan = operator.plan
+    fps = plan.targets.fps
+    horizon = int(getattr(controller, "horizon", 0))
+    sent = [operator.frame(0)]
+    window = lambda: [sent[-1]] * (horizon + 1)  # noqa: E731
+    state = sim.reset(sent[0], layout=layout)
+    controller.reset(state, window())
+    start_z = sim.object_pose()[0][2]
+    close_k = int(round(next(p.start for p in plan.phases if p.name == "close") * fps))
+    lift, grasp_error, fell = 0.0, float("nan"), False
+    for k in range(int(round((plan.duration + SETTLE_S) * fps))):
+        tracked = sent[-1]
+        action = controller.act(state, window())
+        sim.step(action.joint_targets, action.head_targets, tracked.hand_pos)
+        state = sim.state()
+        wrist = state.body_pos[HAND_INDICES[RIGHT]]
+        cube = sim.object_pose()[0]
+        operator.observe(k, wrist, state.body_quat[HAND_INDICES[RIGHT]], cube)
+        sent.append(operator.frame(k + 1))
+        if k == close_k:
+            grasp_error = float(np.linalg.norm(plan.targets.hand_pos[min(k, operator.num_frames - 1), RIGHT] - wrist))
+        lift = max(lift, float(cube[2] - start_z))
+        fell |= bool(state.root_pos[2] < 0.45)
+    return EpisodeFigures(task_outcome(sim, layout), grasp_error, lift, fell)

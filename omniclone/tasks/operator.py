@@ -1,0 +1,116 @@
+"""The scripted operator: a `TaskPlan` realised frame by frame, with a human operator's visual feedback.
+
+A person teleoperating a pick-and-place watches the robot's hand and corrects their own hand until
+the robot's hand is where it must be. The operator does the same: offsets on its own right-wrist
+target, position and orientation, follow the robot's tracking error of that wrist, and it re-solves
+the whole-body IK of OmniBench's generator (`bench.motiongen.realise.frame_tasks`) every frame, warm
+started from the previous frame, on the root trajectory the offline realisation balanced. (The
+orientation matters: a hand pitched 9 degrees down puts its fingertips 3 cm lower, into the table.)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from omniclone import rotations as rot
+from omniclone.bench.motiongen.realise import Realiser, frame_tasks
+from omniclone.embodiment import head as H
+from omniclone.embodiment.bodies import BODY_INDEX, HANDS
+from omniclone.embodiment.frame_kinematics import FrameKinematics
+from omniclone.embodiment.g1 import NUM_JOINTS
+from omniclone.motion.frame import ReferenceFrame
+from omniclone.retarget.ik import IKState
+from omniclone.runtime.reference import estimate_velocities
+from omniclone.tasks.plan import RIGHT, TaskPlan
+
+FEEDBACK_GAIN: float = 3.0  # 1/s: the offset follows the tracking error with a 0.33 s time constant
+MAX_CORRECTION: float = 0.2  # m the operator shifts its own wrist target at most (the tracker errs most in a deep squat)
+MAX_ROTATION_CORRECTION: float = 0.5  # rad the operator turns its own wrist target at most
+IK_ITERATIONS: int = 3
+HEAD_PITCH_TASK: float = -0.7  # rad: the operator looks down at the work surface
+SENT_MEMORY: int = 50  # frames of sent wrists kept for the feedback (a second at 50 Hz)
+_RIGHT_WRIST = BODY_INDEX[HANDS[RIGHT]]
+
+
+class ScriptedOperator:
+    """Produces the operator's reference frame k of a plan; `observe` feeds it the robot's measured right wrist (world)."""
+
+    def __init__(self, plan: TaskPlan, realiser: Realiser | None = None, kinematics: FrameKinematics | None = None,
+                 gain: float = FEEDBACK_GAIN, max_correction: float = MAX_CORRECTION) -> None:
+        self.plan = plan
+        self.realiser = realiser if realiser is not None else Realiser()
+        self.kinematics = kinematics if kinematics is not None else FrameKinematics()
+        self.gain = gain
+        self.max_correction = max_correction
+        offline = self.realiser.realise(plan.targets)
+        self.root_pos = offline.clip.root_pos
+        self.offline_joints = offline.clip.joint_pos
+        self.fps = plan.targets.fps
+        self.reset()
+
+    @property
+    def num_frames(self) -> int:
+        return self.plan.targets.num_frames
+
+    def reset(self) -> None:
+        self.correction = np.zeros(3)
+        self.rotation_correction = np.zeros(3)  # axis-angle (world) applied before the planned wrist orientation
+        self._state: IKState | None = None
+        self._previous: ReferenceFrame | None = None
+        self._sent: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # frame -> the right wrist pose it asked for
+
+    def observe(self, k: int, measured_wrist: np.ndarray, measured_quat: np.ndarray | None = None,
+                object_pos: np.ndarray | None = None) -> None:
+        """The robot's right wrist (world position, m; orientation w x y z) while it tracks frame `k`, and the cube.
+
+        While the hand carries the cube the operator watches the cube instead of the hand: a cube that slipped in
+        the grasp is brought to where the plan puts it, not just the wrist.
+
+        The offset follows the robot's tracking error (the frame's wrist minus the measured one) with time
+        constant 1 / gain: at rest the robot's wrist then lands on the planned one. Where the IK cannot reach
+        the shifted target the offset does not wind up, since it follows the error of what was sent."""
+        sent = self._sent.get(k)
+        if sent is None:
+            return
+        sent_pos, sent_quat = sent
+        measured_wrist = np.asarray(measured_wrist, dtype=np.float64)
+        error = sent_pos - measured_wrist
+        if object_pos is not None and self.plan.holding(k / self.fps):
+            error = error + self.plan.object_offset - (np.asarray(object_pos, dtype=np.float64) - measured_wrist)
+        step = min(self.gain / self.fps, 1.0)
+        self.correction = np.clip(self.correction + step * (error - self.correction), -self.max_correction, self.max_correction)
+        if measured_quat is not None:
+            turn = rot.quat_to_axis_angle(rot.quat_mul(sent_quat, rot.quat_conj(np.asarray(measured_quat, dtype=np.float64))))
+            c = self.rotation_correction + step * (turn - self.rotation_correction)
+            angle = float(np.linalg.norm(c))
+            self.rotation_correction = c if angle <= MAX_ROTATION_CORRECTION else c * (MAX_ROTATION_CORRECTION / angle)
+
+    def frame(self, k: int) -> ReferenceFrame:
+        """Reference frame `k` (time k / fps), its wrist target shifted by the current correction."""
+        tg = self.plan.targets
+        i = min(k, self.num_frames - 1)
+        hands = tg.hand_pos[i].copy()
+        hands[RIGHT] += self.correction
+        quats = None
+        if tg.hand_quat is not None:
+            quats = tg.hand_quat[i].copy()
+            quats[RIGHT] = rot.quat_mul(rot.axis_angle_to_quat(self.rotation_correction), quats[RIGHT])
+        init = IKState(self.root_pos[i].copy(), tg.root_quat[i].copy(),
+                       self.offline_joints[i].copy() if self._state is None else self._state.joint_pos)
+        first = self._state is None
+        self._state = self.realiser.ik.solve(
+            frame_tasks(tg, i, hand_pos=hands, hand_quat=quats), init, dt=None if first else 1.0 / self.fps,
+            iterations=IK_ITERATIONS * (4 if first else 1), posture=tg.posture[i], fix_root=True,
+        )
+        out = ReferenceFrame(
+            time=k / self.fps, root_pos=self._state.root_pos.copy(), root_quat=self._state.root_quat.copy(),
+            joint_pos=self._state.joint_pos.copy(), joint_vel=np.zeros(NUM_JOINTS), root_lin_vel=np.zeros(3),
+            root_ang_vel=np.zeros(3), head_pos=np.array([H.HEAD_DEFAULT[0], HEAD_PITCH_TASK]),
+            hand_pos=self.plan.closure[i].copy(),
+        )
+        self.kinematics.fill_bodies(out)
+        self._sent[k] = (out.body_pos[_RIGHT_WRIST].copy(), out.body_quat[_RIGHT_WRIST].copy())
+        self._sent.pop(k - SENT_MEMORY, None)
+        estimate_velocities(out, self._previous)
+        self._previous = out
+        return out

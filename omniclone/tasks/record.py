@@ -1,0 +1,233 @@
+"""`omniclone task record`: scripted pick-and-place demonstrations through the real teleop path into a LeRobot dataset.
+
+    operator thread: ScriptedOperator (plan of this episode's layout, wrist feedback from the robot) -> Sender
+        --UDP--> OmniCloneTeleop(source=udp): receiver, FIFO -> omniclone_g1 (scene=TASK, lock-step sim)
+    LeRobot record_loop: teleop.get_action() -> robot.send_action(); robot.get_observation() -> dataset
+
+The operator sends one frame per robot tick: in lock-step simulated time advances one tick per recorded
+row, so the plan's timeline stays on the robot's whatever the CPU load. An episode ends when the robot has
+run the whole plan and its settling time (the operator ends LeRobot's loop early, as the keyboard's right
+arrow does), not after a wall-clock time: a starved loop records fewer rows per second, never a shorter task. Like a person at the controls it
+watches the robot's right hand and the cube (the sim's state) and corrects its own hand. Each saved episode's row of
+meta/episodes carries the task's success and reasons (`OmniCloneG1.episode_fields`).
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from omniclone.embodiment.bodies import HAND_INDICES
+from omniclone.embodiment.task_layout import TASK_NAMES, TaskLayout
+from omniclone.embodiment.timing import POLICY_HZ
+from omniclone.tasks.grasp import home_wrists, right_hand_grasp
+from omniclone.tasks.operator import ScriptedOperator
+from omniclone.tasks.plan import RIGHT, plan_task
+
+SETTLE_S: float = 0.5  # recorded after the plan ends, so the released cube comes to rest before the episode is scored
+WALL_TIME_LIMIT: float = 6.0  # x the episode's simulated length: record_loop's own limit, in case the robot stalls
+FIRST_FRAME_TIMEOUT_S: float = 5.0
+STALE_TIMEOUT_S: float = 10.0
+POLL_S: float = 0.002
+
+
+class TaskRecordError(RuntimeError):
+    pass
+
+
+@dataclass
+class RecordSettings:
+    task: str
+    root: Path
+    episodes: int = 20
+    seed: int = 0
+    controller: str = "default"
+    camera: str = "render"
+    repo_id: str = "omniclone/task"
+
+
+class OperatorStream:
+    """The operator thread: for the current episode's layout, a plan realised frame by frame and sent over UDP, one frame per robot tick."""
+
+    def __init__(self, robot, sender, events: dict) -> None:
+        self.robot = robot
+        self.sender = sender
+        self.events = events  # LeRobot's record-loop events: exit_early ends the episode once the plan has run
+        self._end_k = 0
+        self._ended = False
+        self.operator: ScriptedOperator | None = None
+        self._episode_t0: float | None = None
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+        self._home = home_wrists()
+        self._last_k = -1
+        self._stale = None  # the robot's state object when the episode was planned (the previous episode's last tick)
+        self.sent = 0
+        self.error: BaseException | None = None
+
+    def prepare(self, layout: TaskLayout) -> ScriptedOperator:
+        """Plan the episode of `layout` (IK realisation, ~2 s) and send its first frame; the robot's clock waits meanwhile."""
+        plan = plan_task(layout, right_hand_grasp(layout.object_edge), *self._home)
+        operator = ScriptedOperator(plan, realiser=self.operator.realiser if self.operator else None,
+                                    kinematics=self.operator.kinematics if self.operator else None)
+        with self._lock:
+            self.operator = operator
+            self._end_k = int(round((plan.duration + SETTLE_S) * POLICY_HZ))
+            self._ended = False
+            self._episode_t0 = None
+            self._last_k = -1
+            self._stale = getattr(self.robot.loop, "latest_state", None)
+        self._send(operator.frame(0))
+        return operator
+
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._run, name="omniclone-task-operator", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+
+    def _cube(self) -> np.ndarray:
+        """Where the operator sees the cube: the simulated scene's cube (read between the control thread's steps)."""
+        return self.robot.backend.sim.object_pose()[0]
+
+    def _send(self, frame) -> None:
+        now = time.monotonic_ns()
+        self.sender.send(frame, now, now)
+        self.sent += 1
+
+    def _run(self) -> None:
+        try:
+            while not self._stop.is_set():
+                state = getattr(self.robot.loop, "latest_state", None) if self.robot.loop is not None else None
+                with self._lock:
+                    op = self.operator
+                    if op is not None and state is not None and state is not self._stale:
+                        if self._episode_t0 is None:
+                            self._episode_t0 = state.time
+                        k = int(round((state.time - self._episode_t0) * POLICY_HZ))
+                        if k > self._last_k:
+                            self._last_k = k
+                            # The robot tracks what the FIFO released a period after sending: the frame before the last one sent.
+                            op.observe(k, state.body_pos[HAND_INDICES[RIGHT]], state.body_quat[HAND_INDICES[RIGHT]], self._cube())
+                            self._send(op.frame(k + 1))
+                            if k + 1 >= self._end_k and not self._ended:
+                                self._ended = True  # once: LeRobot clears the flag as its loop ends
+                                self.events["exit_early"] = True
+                time.sleep(POLL_S)
+        except BaseException as exc:  # reported by record_task
+            self.error = exc
+
+
+def record_task(settings: RecordSettings, progress: Callable[[int, int, dict], None] | None = None) -> dict:
+    """Record `settings.episodes` scripted episodes of `settings.task` into `settings.root`; returns the summary figures."""
+    from lerobot.configs.video import RGBEncoderConfig
+    from lerobot.datasets import LeRobotDataset
+    from lerobot.processor import make_default_processors
+    from lerobot.scripts.lerobot_record import record_loop
+    from lerobot.utils.feature_utils import hw_to_dataset_features
+
+    from omniclone.collect import OmniCloneG1, OmniCloneG1Config, OmniCloneTeleop, OmniCloneTeleopConfig, durable
+    from omniclone.collect.validate import validate_dataset
+    from omniclone.teleop import udp_frame_source  # noqa: F401  (registers frame source "udp")
+    from omniclone.teleop.sender import Sender
+
+    if settings.task not in TASK_NAMES:
+        raise TaskRecordError(f"unknown task {settings.task!r}; expected one of {', '.join(TASK_NAMES)}")
+    if settings.episodes < 1:
+        raise TaskRecordError(f"--episodes must be at least 1, got {settings.episodes}")
+    root = Path(settings.root)
+    if root.exists():
+        raise TaskRecordError(f"{root} already exists: choose a new --root (a dataset is never overwritten)")
+    # The operator sends one frame per robot tick and the lock-step robot's clock pauses while the recorder saves or
+    # the CPU is starved: a pause is not a lost operator, so the stream goes stale only after STALE_TIMEOUT_S.
+    # On loopback there is no jitter for the FIFO to absorb: a one-frame FIFO releases each frame at the next tick (the
+    # operator closes its loop through the robot, and every tick of delay costs it: docs/tasks.md).
+    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(source="udp", listen="127.0.0.1:0", buffer=1, first_frame_timeout_s=0,
+                                                   stale_timeout_s=STALE_TIMEOUT_S))
+    robot = OmniCloneG1(OmniCloneG1Config(scene=settings.task, scene_seed=settings.seed, controller=settings.controller,
+                                          camera=settings.camera, sim_clock="lockstep", episode_reset="stand"))
+    features = {**hw_to_dataset_features(robot.action_features, "action"),
+                **hw_to_dataset_features(robot.observation_features, "observation")}
+    durable.install()  # crash-safe episodes, the robot's episode resets and the task's episode fields
+    dataset = None
+    sender = None
+    stream = None
+    episodes: list[dict] = []
+    started = time.perf_counter()
+    teleop.connect()
+    try:
+        sender = Sender(("127.0.0.1", teleop.source.receiver.address[1]))
+        robot.connect()
+        events = {"exit_early": False, "stop_recording": False, "rerecord_episode": False}
+        stream = OperatorStream(robot, sender, events)
+        stream.prepare(robot.layout)
+        if not teleop.wait_for_first_frame(FIRST_FRAME_TIMEOUT_S):
+            raise TaskRecordError(f"no operator frame reached the teleop receiver within {FIRST_FRAME_TIMEOUT_S:g} s")
+        dataset = LeRobotDataset.create(settings.repo_id, int(POLICY_HZ), features, root=root, robot_type=robot.name,
+                                        streaming_encoding=True, encoder_threads=1,
+                                        rgb_encoder=RGBEncoderConfig(vcodec="h264", preset="ultrafast"))
+        processors = make_default_processors()
+        stream.start()
+        for e in range(settings.episodes):
+            if e > 0:
+                stream.prepare(robot.layout)  # the robot reset to the next layout when the last episode was saved
+            layout = robot.layout
+            seconds = WALL_TIME_LIMIT * (stream.operator.plan.duration + SETTLE_S)
+            events["exit_early"] = False
+            record_loop(robot=robot, events=events, fps=int(POLICY_HZ), teleop_action_processor=processors[0],
+                        robot_action_processor=processors[1], robot_observation_processor=processors[2], dataset=dataset,
+                        teleop=teleop, control_time_s=seconds, single_task=layout.task_string)
+            if stream.error is not None:
+                raise TaskRecordError(f"the scripted operator failed: {stream.error!r}") from stream.error
+            dataset.save_episode()
+            fields = dict(robot.task_outcomes[-1])
+            episodes.append(fields)
+            if progress:
+                progress(e + 1, settings.episodes, fields)
+    finally:
+        if stream is not None:
+            stream.stop()
+        if dataset is not None:
+            dataset.finalize()
+        robot_stats = robot.stats() if robot.is_connected else {}
+        if robot.is_connected:
+            robot.disconnect()
+        if sender is not None:
+            sender.close()
+        teleop.disconnect()
+    check = validate_dataset(root)
+    if not check.ok:
+        raise TaskRecordError(f"{root}: the recorded dataset does not validate: {'; '.join(check.errors[:5])}")
+    successes = sum(bool(f["task_success"]) for f in episodes)
+    summary = {
+        "task": settings.task,
+        "root": str(root),
+        "episodes": len(episodes),
+        "successes": successes,
+        "success_rate": successes / len(episodes),
+        "seeds": [f["task_seed"] for f in episodes],
+        "failures": {str(f["task_seed"]): f["task_failure"] for f in episodes if not f["task_success"]},
+        "frames": check.frames,
+        "controller": settings.controller,
+        "wall_s": time.perf_counter() - started,
+        "robot": {k: robot_stats.get(k) for k in ("controller", "ticks", "deadline_misses", "falls", "camera_frames", "camera_dropped")},
+        "per_episode": episodes,
+    }
+    (root / "meta" / "omniclone_task_summary.json").write_text(json.dumps(summary, indent=2, default=_jsonable))
+    return summary
+
+
+def _jsonable(value):
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")

@@ -1,0 +1,78 @@
+"""The scripted operator's wrist lands where its plan puts it, on the default tracker in G1Sim (empty scene,
+so only the reference is under test): the visual feedback closes most of the tracker's static wrist error."""
+
+import numpy as np
+import pytest
+
+from omniclone import rotations as rot
+from omniclone.embodiment.bodies import HAND_INDICES
+from omniclone.embodiment.task_layout import sample_layout
+from omniclone.tasks.operator import ScriptedOperator
+from omniclone.tasks.grasp import home_wrists, right_hand_grasp
+from omniclone.tasks.plan import GRASP_STANDOFF, PLACE_CLEARANCE, RIGHT, plan_task
+
+LAYOUT = sample_layout("pick_place", 0)
+GRASP = right_hand_grasp(LAYOUT.object_edge)
+LEAD = 2  # frames the stream runs ahead of the robot, as a FIFO with a 40 ms delay would
+
+
+def _wrist_errors(plan, gain):
+    from omniclone.bench.policies import bench_sim
+    from omniclone.controller.spec import make_controller
+    from omniclone.embodiment.actuation import actuation_of
+
+    _, ctrl = make_controller("default")
+    h = int(ctrl.horizon)
+    op = ScriptedOperator(plan, gain=gain)
+    queue = [op.frame(k) for k in range(LEAD + 1)]
+    window = lambda: (queue + [queue[-1]] * (h + 1))[: h + 1]  # noqa: E731
+    sim = bench_sim(actuation=actuation_of(ctrl))
+    state = sim.reset(queue[0])
+    ctrl.reset(state, window())
+    errors, fell = [], False
+    for k in range(op.num_frames - 1):
+        action = ctrl.act(state, window())
+        sim.step(action.joint_targets, action.head_targets)
+        state = sim.state()
+        wrist = state.body_pos[HAND_INDICES[RIGHT]]
+        op.observe(k + 1, wrist)
+        queue = queue[1:] + [op.frame(k + 1 + LEAD)]
+        errors.append(np.linalg.norm(plan.targets.hand_pos[k + 1, RIGHT] - wrist))
+        fell |= state.root_pos[2] < 0.5
+    return np.array(errors), fell
+
+
+@pytest.fixture(scope="module")
+def pick_plan():
+    return plan_task(LAYOUT, GRASP, *home_wrists())
+
+
+def test_the_plan_visits_the_cube_and_the_target(pick_plan):
+    plan, lay = pick_plan, pick_plan.layout
+    fps = plan.targets.fps
+    phases = {p.name: p for p in plan.phases}
+    at = lambda name: plan.targets.hand_pos[int(round(phases[name].end * fps)), RIGHT] + plan.object_offset  # noqa: E731
+    q = rot.quat_mul(rot.yaw_to_quat(np.array(lay.object_yaw)), np.array(GRASP.wrist_quat))
+    np.testing.assert_allclose(plan.object_offset, rot.quat_apply(q, np.array(GRASP.object_in_wrist)), atol=1e-12)
+    standoff = rot.quat_apply(q, np.array(GRASP.palm_normal)) * GRASP_STANDOFF
+    np.testing.assert_allclose(at("close") + standoff, lay.object_pos, atol=1e-9)  # the grasp holds the cube's centre
+    placed = at("place")  # in the hand: no stand-off
+    assert np.hypot(*(placed[:2] - np.array(lay.target_centre[:2]))) < 1e-9
+    assert placed[2] - (lay.target_centre[2] + lay.object_edge / 2) == pytest.approx(PLACE_CLEARANCE)  # pressed onto the table
+    closure = plan.closure
+    assert closure[int(phases["close"].end * fps), 6:].min() > 0.99  # right hand closed once the close ends
+    assert closure[int(phases["release"].end * fps), 6:].max() < 0.01  # the hand open again after the release
+    assert closure[int(phases["approach"].end * fps), 6:].max() == 0.0  # and open while it comes around the cube
+    assert closure[:, :6].max() == 0.0  # the left hand stays open
+
+
+def test_feedback_puts_the_robot_wrist_on_the_plan(pick_plan):
+    fps = pick_plan.targets.fps
+    phases = {p.name: p for p in pick_plan.phases}
+    grasp = slice(int(phases["approach"].end * fps), int(phases["close"].end * fps) - 1)
+    with_feedback, fell = _wrist_errors(pick_plan, gain=2.0)
+    without, _ = _wrist_errors(pick_plan, gain=0.0)
+    assert not fell
+    # Measured: ~10 mm with feedback, ~45 mm without, while the hand closes on the cube.
+    assert with_feedback[grasp].mean() < 0.02
+    assert without[grasp].mean() > 2 * with_feedback[grasp].mean()
