@@ -75,6 +75,12 @@ POWER_GRASP_THUMB_ROTATION_S: float = 0.3  # thumb rotation 0 -> 1
 POWER_GRASP_CLOSE_START_S: float = 0.5
 POWER_GRASP_CLOSE_S: float = 0.5  # fingers and thumb bend 0 -> 1
 POWER_GRASP_DURATION_S: float = POWER_GRASP_CLOSE_START_S + POWER_GRASP_CLOSE_S
+# Letting go runs the grasp backwards: fingers and thumb bend open first, then the thumb rotates out. Opening all
+# six at once lets the still-curled thumb swing across the cube as it rotates out and shove it off its place.
+POWER_RELEASE_OPEN_S: float = 0.35  # fingers and thumb bend 1 -> 0
+POWER_RELEASE_THUMB_START_S: float = 0.3
+POWER_RELEASE_THUMB_S: float = 0.25  # thumb rotation 1 -> 0
+POWER_RELEASE_DURATION_S: float = POWER_RELEASE_THUMB_START_S + POWER_RELEASE_THUMB_S
 
 
 def _sign(side: str) -> float:
@@ -108,6 +114,18 @@ def power_grasp_closures(side: str, elapsed: float, closures: np.ndarray | None 
     close = float(np.clip((elapsed - POWER_GRASP_CLOSE_START_S) / POWER_GRASP_CLOSE_S, 0.0, 1.0))
     for i, actuator in enumerate(HAND_ACTUATORS):
         out[first + i] = min(1.0, max(0.0, elapsed) / POWER_GRASP_THUMB_ROTATION_S) if actuator == "thumb_rotation" else close
+    return out
+
+
+def power_release_closures(side: str, elapsed: float, closures: np.ndarray | None = None) -> np.ndarray:
+    """The 12 closures `elapsed` seconds into letting go of a power grasp by the `side` hand (closed at elapsed <= 0,
+    open from POWER_RELEASE_DURATION_S); the other hand keeps `closures` (default open)."""
+    out = power_grasp_closures(side, POWER_GRASP_DURATION_S, closures)
+    first = HAND_SIDES.index(side) * len(HAND_ACTUATORS)
+    bend = 1.0 - float(np.clip(elapsed / POWER_RELEASE_OPEN_S, 0.0, 1.0))
+    turn = 1.0 - float(np.clip((elapsed - POWER_RELEASE_THUMB_START_S) / POWER_RELEASE_THUMB_S, 0.0, 1.0))
+    for i, actuator in enumerate(HAND_ACTUATORS):
+        out[first + i] = turn if actuator == "thumb_rotation" else bend
     return out
 
 

@@ -100,6 +100,8 @@ def apply_layout(model: mujoco.MjModel, data: mujoco.MjData, layout: TaskLayout)
     b = model.body(OBJECT_BODY).id
     half = layout.object_edge / 2
     _set_box_size(model, g, (half, half, half))
+    refresh_body_bvh(model, 0)  # the world body holds furniture and marker
+    refresh_body_bvh(model, b)
     model.body_mass[b] = layout.object_mass
     model.body_inertia[b] = layout.object_mass * layout.object_edge**2 / 6.0
     mujoco.mj_setConst(model, mujoco.MjData(model))  # mass-dependent constants (constraint impedance); scratch data
@@ -149,8 +151,42 @@ def _place_slab(model: mujoco.MjModel, prefix: str, slab: Slab) -> None:
         _set_box_size(model, g, half)
 
 
+def refresh_body_bvh(model: mujoco.MjModel, body: int) -> None:
+    """Recompute the bounding-volume tree of `body`'s geoms (in the body frame) from their current pos, quat and
+    geom_aabb: the collision mid phase culls geom pairs by these boxes, which compiling computes and resizing or
+    moving a geom does not. A stale box smaller than its geom lets a contact start only once the geom has sunk
+    through the difference, and the cube then chatters on the table (measured: 1.3 mm deep, 0.06 m/s)."""
+    adr, num = int(model.body_bvhadr[body]), int(model.body_bvhnum[body])
+    if num <= 0:
+        return
+    to_inertial = _quat_matrix(model.body_iquat[body]).T  # the tree lives in the body's inertial frame
+
+    def node_box(i: int) -> tuple[np.ndarray, np.ndarray]:  # (lo, hi) of node adr + i, its children first
+        geom = int(model.bvh_nodeid[adr + i])
+        if geom >= 0:
+            rot = to_inertial @ _quat_matrix(model.geom_quat[geom])
+            centre = to_inertial @ (model.geom_pos[geom] - model.body_ipos[body]) + rot @ model.geom_aabb[geom, :3]
+            half = np.abs(rot) @ model.geom_aabb[geom, 3:]
+            lo, hi = centre - half, centre + half
+        else:
+            boxes = [node_box(int(c)) for c in model.bvh_child[adr + i] if c >= 0]
+            lo = np.min([b[0] for b in boxes], axis=0)
+            hi = np.max([b[1] for b in boxes], axis=0)
+        model.bvh_aabb[adr + i] = [*(lo + hi) / 2, *(hi - lo) / 2]
+        return lo, hi
+
+    node_box(0)
+
+
+def _quat_matrix(quat: np.ndarray) -> np.ndarray:
+    out = np.empty(9)
+    mujoco.mju_quat2Mat(out, quat)
+    return out.reshape(3, 3)
+
+
 def _set_box_size(model: mujoco.MjModel, geom: int, half: tuple[float, float, float]) -> None:
-    """Resize a box geom in a compiled model, with the bounding sphere and box the collision broad phase uses."""
+    """Resize a box geom in a compiled model, with the bounding sphere and box the collision broad phase uses
+    (its body's bounding-volume tree: `refresh_body_bvh`)."""
     model.geom_size[geom] = half
     model.geom_rbound[geom] = float(np.linalg.norm(half))
     model.geom_aabb[geom] = [0.0, 0.0, 0.0, *half]

@@ -18,7 +18,7 @@ from omniclone.bench.motiongen.hands import HandWaypoint, hand_path
 from omniclone.bench.motiongen.stance import planted_feet
 from omniclone.bench.motiongen.targets import MotionTargets, heading_quat
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS
-from omniclone.embodiment.hand_model import POWER_GRASP_DURATION_S, power_grasp_closures
+from omniclone.embodiment.hand_model import POWER_GRASP_DURATION_S, power_grasp_closures, power_release_closures
 from omniclone.embodiment.task_layout import TaskLayout
 from omniclone.embodiment.timing import POLICY_HZ
 
@@ -82,10 +82,10 @@ class TaskPlan:
 # (name, duration s): the operator's timeline; a squat task takes longer to descend and rise.
 PHASES: tuple[tuple[str, float], ...] = (
     ("settle", 1.0), ("raise", 0.8), ("level", 0.6), ("pre_grasp", 1.2), ("approach", 1.0), ("settle_grasp", 0.8),
-    ("close", POWER_GRASP_DURATION_S + 0.2), ("lift", 1.0), ("carry", 1.6), ("place", 1.2), ("settle_place", 0.5), ("release", 0.7),
+    ("close", POWER_GRASP_DURATION_S + 0.2), ("lift", 1.0), ("carry", 1.6), ("hover", 0.6), ("place", 1.2), ("settle_place", 0.5), ("release", 0.7),
     ("retract", 0.9), ("withdraw", 1.0), ("unlevel", 0.6), ("home", 1.0), ("rest", 1.0),
 )
-HOLDING_PHASES: frozenset[str] = frozenset({"lift", "carry", "place", "settle_place"})
+HOLDING_PHASES: frozenset[str] = frozenset({"lift", "carry", "hover", "place", "settle_place"})
 SQUAT_EXTRA_S: dict[str, float] = {"pre_grasp": 1.2, "lift": 1.2}
 
 
@@ -133,7 +133,7 @@ def plan_task(layout: TaskLayout, grasp: HandGrasp, home_wrists: np.ndarray, hom
     waypoints = [  # (time the pose is reached, wrist position)
         (by_name["settle"].end, home), (by_name["raise"].end, raise_w), (by_name["level"].end, raise_w), (by_name["pre_grasp"].end, pre_w),
         (by_name["approach"].end, grasp_w), (by_name["close"].end, grasp_w), (by_name["lift"].end, lift_w),
-        (by_name["carry"].end, carry_w), (by_name["place"].end, place_w), (by_name["release"].end, place_w),
+        (by_name["carry"].end, carry_w), (by_name["hover"].end, carry_w), (by_name["place"].end, place_w), (by_name["release"].end, place_w),
         (by_name["retract"].end, retract_w), (by_name["withdraw"].end, withdraw_w), (by_name["unlevel"].end, withdraw_w),
         (by_name["home"].end, home),
     ]
@@ -173,8 +173,8 @@ def plan_task(layout: TaskLayout, grasp: HandGrasp, home_wrists: np.ndarray, hom
 
 def _closures(t: np.ndarray, by_name: dict[str, Phase]) -> np.ndarray:
     """(T, 12) closure fractions: the right hand's power grasp (`hand_model.power_grasp_closures`: thumb turned in
-    first, then fingers and thumb bend) from the start of `close`, everything opening together during `release`;
-    the left hand stays open."""
+    first, then fingers and thumb bend) from the start of `close`, and its reverse (`power_release_closures`) from
+    the start of `release`; the left hand stays open."""
     close, release = by_name["close"], by_name["release"]
-    opening = 1 - min_jerk((t - release.start) / (0.8 * (release.end - release.start)))
-    return np.stack([power_grasp_closures("right", float(ti - close.start)) * o for ti, o in zip(t, opening)])
+    return np.stack([power_release_closures("right", float(ti - release.start)) if ti >= release.start
+                     else power_grasp_closures("right", float(ti - close.start)) for ti in t])

@@ -1,5 +1,7 @@
 """The task scenes and the physical hands: what is built, what collides with what, layouts applied without recompiling."""
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
@@ -8,7 +10,7 @@ from omniclone.embodiment import hand_model as HM
 from omniclone.embodiment.hands import HAND_CLOSED_ANGLE, HAND_JOINT_NAMES, angle_to_closure, closure_to_angle
 from omniclone.embodiment.scene import SceneOptions, build_g1_model
 from omniclone.embodiment.task_layout import TASK_NAMES, sample_layout
-from omniclone.embodiment.task_scene import OBJECT_BODY, OBJECT_GEOM, SHELF_PREFIX, TABLE_PREFIX, TARGET_GEOM, apply_layout, task_of_model
+from omniclone.embodiment.task_scene import OBJECT_BODY, OBJECT_GEOM, SHELF_PREFIX, TABLE_PREFIX, TARGET_GEOM, apply_layout, refresh_body_bvh, task_of_model
 
 
 @pytest.fixture(scope="module")
@@ -145,3 +147,46 @@ def test_power_grasp_schedule_rotates_the_thumb_in_before_closing():
     left = HM.power_grasp_closures("left", 3.0, closures=np.full(12, 0.2))
     np.testing.assert_allclose(left[:6], 1.0)
     np.testing.assert_allclose(left[6:], 0.2)
+
+
+def test_power_release_opens_the_fingers_before_the_thumb_rotates_out():
+    idx = {name: i for i, name in enumerate(HAND_JOINT_NAMES)}
+    rotation, index, bend = idx["right_hand_thumb_rotation"], idx["right_hand_index"], idx["right_hand_thumb_bend"]
+    np.testing.assert_allclose(HM.power_release_closures("right", 0.0), HM.power_grasp_closures("right", HM.POWER_GRASP_DURATION_S))
+    half_open = HM.power_release_closures("right", HM.POWER_RELEASE_OPEN_S / 2)
+    assert half_open[index] == pytest.approx(0.5) and half_open[bend] == pytest.approx(0.5) and half_open[rotation] == 1.0
+    turning = HM.power_release_closures("right", HM.POWER_RELEASE_THUMB_START_S)
+    assert turning[index] < 0.2 and turning[rotation] == 1.0  # the thumb turns out only once the fingers are mostly open
+    assert HM.power_release_closures("right", HM.POWER_RELEASE_OPEN_S)[index] == 0.0
+    np.testing.assert_allclose(HM.power_release_closures("right", HM.POWER_RELEASE_DURATION_S), 0.0)
+
+
+def test_refreshed_collision_trees_equal_the_compiled_ones(models):
+    for task, m in models.items():
+        compiled = m.bvh_aabb.copy()
+        for body in range(m.nbody):
+            refresh_body_bvh(m, body)
+        np.testing.assert_allclose(m.bvh_aabb, compiled, atol=1e-12, err_msg=task)
+
+
+@pytest.mark.parametrize("edge", [0.05, 0.06])
+def test_a_resized_cube_rests_on_the_table_at_its_own_size(models, edge):
+    """A cube larger than the compiled one used to sink by the difference and chatter (the mid phase culled the contact
+    by its stale compiled box): 1.3 mm deep at 0.06 m/s for a 5.9 cm cube. A free cube, the robot left out of it."""
+    m = models["pick_place"]
+    d = mujoco.MjData(m)
+    layout = dataclasses.replace(sample_layout("pick_place", 0), object_edge=edge)
+    layout = dataclasses.replace(layout, object_pos=(*layout.object_pos[:2], layout.table.top_centre[2] + edge / 2))
+    apply_layout(m, d, layout)
+    j = m.joint("task_object_joint")
+    qa, va = int(j.qposadr[0]), int(j.dofadr[0])
+    speeds = []
+    for step in range(200):
+        mujoco.mj_step(m, d)
+        d.qpos[: qa] = m.qpos0[: qa]  # hold the robot at its compiled pose, away from the table
+        d.qvel[: va] = 0.0
+        if step >= 100:
+            speeds.append(np.linalg.norm(d.qvel[va : va + 3]))
+    sink = layout.table.top_centre[2] + edge / 2 - d.qpos[qa + 2]
+    assert 0.0 <= sink < 3e-4, sink  # measured 0.11 mm for both sizes
+    assert max(speeds) < 5e-3, max(speeds)  # measured < 1 mm/s
