@@ -29,31 +29,39 @@ class EpisodeFigures:
     fell: bool
 
 
-def run_scripted_episode(layout: TaskLayout, controller, sim, operator: ScriptedOperator | None = None) -> EpisodeFigures:
-    """The operator's episode of `layout` tracked by `controller` on a task-scene `sim` (built for the controller's actuation)."""
+def run_scripted_episode(layout: TaskLayout, controller, sim, operator: ScriptedOperator | None = None,
+                         reference_delay: int = 0) -> EpisodeFigures:
+    """The operator's episode of `layout` tracked by `controller` on a task-scene `sim` (built for the controller's actuation);
+    `reference_delay`: ticks between the operator sending a frame and the robot tracking it (0: the next tick)."""
     if operator is None:
         operator = ScriptedOperator(plan_task(layout, right_hand_grasp(layout.object_edge), *home_wrists()))
     plan = operator.plan
     fps = plan.targets.fps
     horizon = int(getattr(controller, "horizon", 0))
     sent = [operator.frame(0)]
-    window = lambda: [sent[-1]] * (horizon + 1)  # noqa: E731
+    tracked_frame = lambda: sent[max(len(sent) - 1 - reference_delay, 0)]  # noqa: E731
+    window = lambda: [tracked_frame()] * (horizon + 1)  # noqa: E731
     state = sim.reset(sent[0], layout=layout)
     controller.reset(state, window())
     start_z = sim.object_pose()[0][2]
-    close_k = int(round(next(p.start for p in plan.phases if p.name == "close") * fps))
-    lift, grasp_error, fell = 0.0, float("nan"), False
-    for k in range(int(round((plan.duration + SETTLE_S) * fps))):
-        tracked = sent[-1]
+    close_i = int(round(next(p.start for p in plan.phases if p.name == "close") * fps))
+    settle = int(round(SETTLE_S * fps))
+    lift, grasp_error, fell, end_k = 0.0, float("nan"), False, None
+    for k in range(operator.max_frames + settle):
+        tracked = tracked_frame()
         action = controller.act(state, window())
         sim.step(action.joint_targets, action.head_targets, tracked.hand_pos)
         state = sim.state()
         wrist = state.body_pos[HAND_INDICES[RIGHT]]
         cube = sim.object_pose()[0]
         operator.observe(k, wrist, state.body_quat[HAND_INDICES[RIGHT]], cube)
+        if operator.index == close_i and np.isnan(grasp_error):
+            grasp_error = float(np.linalg.norm(plan.targets.hand_pos[close_i, RIGHT] - wrist))
         sent.append(operator.frame(k + 1))
-        if k == close_k:
-            grasp_error = float(np.linalg.norm(plan.targets.hand_pos[min(k, operator.num_frames - 1), RIGHT] - wrist))
         lift = max(lift, float(cube[2] - start_z))
         fell |= bool(state.root_pos[2] < 0.45)
+        if end_k is None and operator.done:
+            end_k = k + settle
+        if end_k is not None and k >= end_k:
+            break
     return EpisodeFigures(task_outcome(sim, layout), grasp_error, lift, fell)

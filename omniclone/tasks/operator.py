@@ -29,6 +29,11 @@ MAX_ROTATION_CORRECTION: float = 0.5  # rad the operator turns its own wrist tar
 IK_ITERATIONS: int = 3
 HEAD_PITCH_TASK: float = -0.7  # rad: the operator looks down at the work surface
 SENT_MEMORY: int = 50  # frames of sent wrists kept for the feedback (a second at 50 Hz)
+# Like a person at the controls, the operator waits at the end of these phases until what it watches is where
+# the plan wants it (metres), for at most the given seconds, before it goes on: "wrist" is the robot's right
+# wrist against the planned one (before the hand closes), "cube" the held cube's horizontal distance from its
+# planned place (before it is set down).
+GATES: dict[str, tuple[str, float, float]] = {"settle_grasp": ("wrist", 0.01, 1.5), "hover": ("cube", 0.01, 1.5)}
 _RIGHT_WRIST = BODY_INDEX[HANDS[RIGHT]]
 
 
@@ -52,7 +57,22 @@ class ScriptedOperator:
     def num_frames(self) -> int:
         return self.plan.targets.num_frames
 
+    @property
+    def done(self) -> bool:
+        """Whether the newest frame is the plan's last (the operator has nothing more to do)."""
+        return self.index >= self.num_frames - 1
+
+    @property
+    def max_frames(self) -> int:
+        """Frames the plan takes at most: its own length plus every gate's longest wait."""
+        return self.num_frames + sum(int(round(wait * self.fps)) for _, _, wait in GATES.values())
+
     def reset(self) -> None:
+        self.index = 0  # the plan frame the newest sent frame realises (the plan's clock, held at a gate)
+        self.waited: dict[str, int] = {name: 0 for name in GATES}  # frames held at each gate
+        self._last_k = 0
+        self._errors: dict[str, float] = {}  # the newest observation's "wrist" and "cube" errors against the plan
+        self._gate_ends = {int(round(p.end * self.fps)) - 1: p.name for p in self.plan.phases if p.name in GATES}
         self.correction = np.zeros(3)
         self.rotation_correction = np.zeros(3)  # axis-angle (world) applied before the planned wrist orientation
         self._state: IKState | None = None
@@ -72,10 +92,14 @@ class ScriptedOperator:
         sent = self._sent.get(k)
         if sent is None:
             return
-        sent_pos, sent_quat = sent
+        sent_pos, sent_quat, i = sent
         measured_wrist = np.asarray(measured_wrist, dtype=np.float64)
+        planned = self.plan.targets.hand_pos[i, RIGHT]
+        self._errors["wrist"] = float(np.linalg.norm(planned - measured_wrist))
         error = sent_pos - measured_wrist
-        if object_pos is not None and self.plan.holding(k / self.fps):
+        if object_pos is not None and self.plan.holding(i / self.fps):
+            cube_error = planned + self.plan.object_offset - np.asarray(object_pos, dtype=np.float64)
+            self._errors["cube"] = float(np.linalg.norm(cube_error[:2]))  # where it will be set down; its height in the hand may differ
             error = error + self.plan.object_offset - (np.asarray(object_pos, dtype=np.float64) - measured_wrist)
         step = min(self.gain / self.fps, 1.0)
         self.correction = np.clip(self.correction + step * (error - self.correction), -self.max_correction, self.max_correction)
@@ -85,10 +109,24 @@ class ScriptedOperator:
             angle = float(np.linalg.norm(c))
             self.rotation_correction = c if angle <= MAX_ROTATION_CORRECTION else c * (MAX_ROTATION_CORRECTION / angle)
 
+    def _advance(self, k: int) -> int:
+        """The plan frame for robot tick `k`: one further per new tick, except while a gate holds."""
+        for _ in range(max(k - self._last_k, 0)):
+            gate = self._gate_ends.get(self.index)
+            if gate is not None:
+                what, tolerance, wait = GATES[gate]
+                if self._errors.get(what, np.inf) > tolerance and self.waited[gate] < int(round(wait * self.fps)):
+                    self.waited[gate] += 1
+                    continue
+            self.index = min(self.index + 1, self.num_frames - 1)
+        self._last_k = max(self._last_k, k)
+        return self.index
+
     def frame(self, k: int) -> ReferenceFrame:
-        """Reference frame `k` (time k / fps), its wrist target shifted by the current correction."""
+        """Reference frame for robot tick `k` (time k / fps): the plan's frame at the operator's clock (`index`),
+        its wrist target shifted by the current correction. Ticks are asked for in order, each once."""
         tg = self.plan.targets
-        i = min(k, self.num_frames - 1)
+        i = self._advance(k)
         hands = tg.hand_pos[i].copy()
         hands[RIGHT] += self.correction
         quats = None
@@ -109,7 +147,7 @@ class ScriptedOperator:
             hand_pos=self.plan.closure[i].copy(),
         )
         self.kinematics.fill_bodies(out)
-        self._sent[k] = (out.body_pos[_RIGHT_WRIST].copy(), out.body_quat[_RIGHT_WRIST].copy())
+        self._sent[k] = (out.body_pos[_RIGHT_WRIST].copy(), out.body_quat[_RIGHT_WRIST].copy(), i)
         self._sent.pop(k - SENT_MEMORY, None)
         estimate_velocities(out, self._previous)
         self._previous = out

@@ -35,6 +35,7 @@ GRASP_STANDOFF: float = 0.0
 PLACE_CLEARANCE: float = -0.004  # m: the cube is pressed this far into the table top when it is let go (so it sits on it, not drops)
 CLEARANCE_REACH: float = 0.03  # m ahead of its rest the wrist rises to before it reaches out over the furniture
 CLEARANCE_HEIGHT: float = 0.12  # m above the surface it works on, the wrist's height there
+REACH_LEAN: float = 0.3  # rad of torso pitch for a reach 0.25 m ahead of the wrist's rest (0.15: the far cubes out of reach)
 TWIST_GAIN: float = 0.9  # rad of chest yaw per m the right wrist works left of its default position
 
 
@@ -157,7 +158,7 @@ def plan_task(layout: TaskLayout, grasp: HandGrasp, home_wrists: np.ndarray, hom
     pelvis_z = z(t)
     depth = (STAND_PELVIS_Z - pelvis_z) / max(STAND_PELVIS_Z - 0.36, 1e-6)
     reach = np.clip((wrist[:, 0] - home[0]) / 0.25, 0.0, 1.0)  # lean into forward reaches
-    torso_pitch = 0.15 * reach + 0.35 * depth
+    torso_pitch = REACH_LEAN * reach + 0.35 * depth
     twist = np.clip(TWIST_GAIN * (wrist[:, 1] - home[1]), -0.6, 0.6)  # turn the chest towards the hand's work
     foot_pos, foot_quat = planted_feet(T, np.zeros(2), 0.0, STANCE_WIDTH, 0.15 if squat else 0.0)
     root_pos = np.column_stack([np.zeros(T), np.zeros(T), pelvis_z])

@@ -59,7 +59,7 @@ class OperatorStream:
         self.robot = robot
         self.sender = sender
         self.events = events  # LeRobot's record-loop events: exit_early ends the episode once the plan has run
-        self._end_k = 0
+        self._end_k: int | None = None
         self._ended = False
         self.operator: ScriptedOperator | None = None
         self._episode_t0: float | None = None
@@ -79,7 +79,7 @@ class OperatorStream:
                                     kinematics=self.operator.kinematics if self.operator else None)
         with self._lock:
             self.operator = operator
-            self._end_k = int(round((plan.duration + SETTLE_S) * POLICY_HZ))
+            self._end_k = None  # the tick the episode ends at: SETTLE_S after the operator's last frame
             self._ended = False
             self._episode_t0 = None
             self._last_k = -1
@@ -120,7 +120,9 @@ class OperatorStream:
                             # The robot tracks what the FIFO released a period after sending: the frame before the last one sent.
                             op.observe(k, state.body_pos[HAND_INDICES[RIGHT]], state.body_quat[HAND_INDICES[RIGHT]], self._cube())
                             self._send(op.frame(k + 1))
-                            if k + 1 >= self._end_k and not self._ended:
+                            if self._end_k is None and op.done:
+                                self._end_k = k + 1 + int(round(SETTLE_S * POLICY_HZ))
+                            if self._end_k is not None and k + 1 >= self._end_k and not self._ended:
                                 self._ended = True  # once: LeRobot clears the flag as its loop ends
                                 self.events["exit_early"] = True
                 time.sleep(POLL_S)
@@ -182,7 +184,7 @@ def record_task(settings: RecordSettings, progress: Callable[[int, int, dict], N
             if e > 0:
                 stream.prepare(robot.layout)  # the robot reset to the next layout when the last episode was saved
             layout = robot.layout
-            seconds = WALL_TIME_LIMIT * (stream.operator.plan.duration + SETTLE_S)
+            seconds = WALL_TIME_LIMIT * (stream.operator.max_frames / POLICY_HZ + SETTLE_S)
             events["exit_early"] = False
             record_loop(robot=robot, events=events, fps=int(POLICY_HZ), teleop_action_processor=processors[0],
                         robot_action_processor=processors[1], robot_observation_processor=processors[2], dataset=dataset,
@@ -191,6 +193,7 @@ def record_task(settings: RecordSettings, progress: Callable[[int, int, dict], N
                 raise TaskRecordError(f"the scripted operator failed: {stream.error!r}") from stream.error
             dataset.save_episode()
             fields = dict(robot.task_outcomes[-1])
+            fields["operator_waited_frames"] = dict(stream.operator.waited)  # held at its gates (tasks.operator.GATES)
             episodes.append(fields)
             if progress:
                 progress(e + 1, settings.episodes, fields)

@@ -7,7 +7,8 @@ import pytest
 from omniclone import rotations as rot
 from omniclone.embodiment.bodies import HAND_INDICES
 from omniclone.embodiment.task_layout import sample_layout
-from omniclone.tasks.operator import ScriptedOperator
+from omniclone.tasks import operator as operator_module
+from omniclone.tasks.operator import GATES, ScriptedOperator
 from omniclone.tasks.grasp import home_wrists, right_hand_grasp
 from omniclone.tasks.plan import GRASP_STANDOFF, PLACE_CLEARANCE, RIGHT, plan_task
 
@@ -66,7 +67,8 @@ def test_the_plan_visits_the_cube_and_the_target(pick_plan):
     assert closure[:, :6].max() == 0.0  # the left hand stays open
 
 
-def test_feedback_puts_the_robot_wrist_on_the_plan(pick_plan):
+def test_feedback_puts_the_robot_wrist_on_the_plan(pick_plan, monkeypatch):
+    monkeypatch.setattr(operator_module, "GATES", {})  # the plan's clock then runs with the robot's: errors line up by frame
     fps = pick_plan.targets.fps
     phases = {p.name: p for p in pick_plan.phases}
     grasp = slice(int(phases["approach"].end * fps), int(phases["close"].end * fps) - 1)
@@ -76,3 +78,37 @@ def test_feedback_puts_the_robot_wrist_on_the_plan(pick_plan):
     # Measured: ~10 mm with feedback, ~45 mm without, while the hand closes on the cube.
     assert with_feedback[grasp].mean() < 0.02
     assert without[grasp].mean() > 2 * with_feedback[grasp].mean()
+
+
+def _run_clock(plan, wrist_of, cube_of):
+    """The operator's plan index per tick when the robot's wrist and the held cube are `wrist_of(i)` / `cube_of(i)` for plan frame i."""
+    op = ScriptedOperator(plan)
+    indices = [op.index]
+    op.frame(0)
+    for k in range(op.max_frames + 5):
+        i = op.index
+        op.observe(k, wrist_of(i), None, cube_of(i))
+        op.frame(k + 1)
+        indices.append(op.index)
+    return op, np.array(indices)
+
+
+def test_the_operator_waits_at_its_gates_until_the_robot_is_there_and_no_longer_than_their_limit(pick_plan):
+    plan, fps = pick_plan, pick_plan.targets.fps
+    planned_wrist = lambda i: plan.targets.hand_pos[i, RIGHT]  # noqa: E731
+    planned_cube = lambda i: planned_wrist(i) + plan.object_offset  # noqa: E731
+    # On the plan at every frame: the clock never stops and the plan ends on time.
+    op, on_plan = _run_clock(plan, planned_wrist, planned_cube)
+    assert op.waited == {name: 0 for name in GATES} and op.done
+    np.testing.assert_array_equal(on_plan[: op.num_frames], np.arange(op.num_frames))
+    # The wrist 3 cm short of the grasp pose: the clock holds at the end of settle_grasp for the gate's limit, then goes on.
+    op, short = _run_clock(plan, lambda i: planned_wrist(i) - [0.03, 0, 0], planned_cube)
+    gate_end = int(round(next(p.end for p in plan.phases if p.name == "settle_grasp") * fps)) - 1
+    limit = int(round(GATES["settle_grasp"][2] * fps))
+    assert op.waited["settle_grasp"] == limit and op.waited["hover"] == 0 and op.done
+    assert (short == gate_end).sum() == limit + 1
+    # The held cube 2 cm off its planned place (horizontally) waits at the end of hover; 5 mm off (under 1 cm) does not.
+    op, _ = _run_clock(plan, planned_wrist, lambda i: planned_cube(i) + [0.0, 0.02, 0.0])
+    assert op.waited["hover"] == int(round(GATES["hover"][2] * fps)) and op.waited["settle_grasp"] == 0
+    op, _ = _run_clock(plan, planned_wrist, lambda i: planned_cube(i) + [0.0, 0.005, 0.01])
+    assert op.waited["hover"] == 0
