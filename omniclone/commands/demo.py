@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from omniclone.demo.config import ASSIMP_BVH_DIR, DEFAULT_BVH_NAME, STAGES, DemoConfig
+from omniclone.demo.config import ASSIMP_BVH_DIR, DEFAULT_BVH_NAME, STAGES, TASK, DemoConfig
 
 
 def register(subparsers) -> None:
@@ -15,9 +15,10 @@ def register(subparsers) -> None:
         "OmniBench, report",
         description=(
             "The whole of OmniClone on the embedded default, the simulated G1, in one run (about 10 minutes on 2 cores): "
-            "(1) retarget a human BVH to the G1; (2) stream it over UDP through the teleop receiver into the omniclone_g1 "
-            "sim robot driven by the default tracker, recording LeRobot episodes (head camera, state, command at 50 Hz); "
-            "(3) post-train ACT from scratch on them (omniclone vla-train) and serve it in closed loop (omniclone vla-serve); "
+            "(1) retarget a human BVH to the G1; (2) record scripted " + TASK + " episodes as `omniclone task record` does: "
+            "a scripted operator streams its plan over UDP through the teleop receiver into the omniclone_g1 sim robot "
+            "(default tracker, task scene, head camera rendered) while LeRobot's record loop writes each episode with its "
+            "success verdict; (3) post-train ACT from scratch on them (omniclone vla-train) and serve it in closed loop (omniclone vla-serve); "
             "(4) a mini OmniBench of the default tracker and the hold baseline; (5) a one-page report (Markdown and "
             "self-contained HTML) with videos, plots, the dataset summary and the latency figures."
         ),
@@ -26,8 +27,8 @@ def register(subparsers) -> None:
     parser.add_argument("--out", default=str(d.out), help=f"output folder (default {d.out})")
     parser.add_argument("--bvh", help=f"human motion capture to retarget (default: {ASSIMP_BVH_DIR / DEFAULT_BVH_NAME}, CMU, "
                         "from Debian's assimp-testmodels, which scripts/bootstrap.sh installs)")
-    parser.add_argument("--episodes", type=int, default=d.episodes, help=f"LeRobot episodes to record (default {d.episodes})")
-    parser.add_argument("--episode-seconds", type=float, default=d.episode_seconds, help=f"seconds per episode (default {d.episode_seconds:g})")
+    parser.add_argument("--episodes", type=int, default=d.episodes,
+                        help=f"scripted {TASK} episodes to record, layout seeds 0.. (default {d.episodes}; about 25 s each here)")
     parser.add_argument("--act-steps", type=int, default=d.act_steps, help=f"ACT training steps (default {d.act_steps})")
     parser.add_argument("--act-batch-size", type=int, default=d.act_batch_size, help=f"ACT batch size (default {d.act_batch_size})")
     parser.add_argument("--act-image-size", default="x".join(map(str, d.act_image_size)), metavar="HxW|native",
@@ -58,7 +59,7 @@ def config_from_args(args: argparse.Namespace) -> DemoConfig:
         raise DemoInputError(f"--act-image-size: {exc}") from None
     skip = frozenset(s.strip() for item in args.skip for s in item.split(",") if s.strip())
     return DemoConfig(out=Path(args.out), bvh=Path(args.bvh) if args.bvh else None, episodes=args.episodes,
-                      episode_seconds=args.episode_seconds, act_steps=args.act_steps, act_batch_size=args.act_batch_size,
+                      act_steps=args.act_steps, act_batch_size=args.act_batch_size,
                       act_image_size=size, serve_seconds=args.serve_seconds, rollout_seconds=args.rollout_seconds, serve_chunk=args.serve_chunk,
                       serve_exec=args.serve_exec, bench_clips_per_stratum=args.bench_clips_per_stratum, skip=skip)
 

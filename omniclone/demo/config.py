@@ -12,6 +12,7 @@ STAGES: tuple[str, ...] = ("retarget", "record", "vla", "bench", "report")
 ASSIMP_BVH_DIR = Path("/usr/share/assimp/models/BVH")
 DEFAULT_BVH_NAME = "01_01.bvh"  # CMU subject 1: forward hops and turns, 31-joint rig, 120 fps
 SHARED_DATA_ENV = "OMNICLONE_SHARED_DATA"
+TASK = "pick_place"  # the task scene the record and vla stages run (embodiment.task_layout.TASK_NAMES)
 
 
 class DemoInputError(ValueError):
@@ -20,10 +21,11 @@ class DemoInputError(ValueError):
 
 @dataclass(frozen=True)
 class DemoConfig:
+    """What `omniclone demo` runs; each field is the option of the same name (`--act-steps` sets `act_steps`)."""
+
     out: Path = Path("outputs/demo")
     bvh: Path | None = None  # None: the CMU clip of assimp-testmodels
-    episodes: int = 2
-    episode_seconds: float = 10.0
+    episodes: int = 3  # scripted pick_place episodes recorded (layout seeds 0..)
     act_steps: int = 300
     act_batch_size: int = 4
     act_image_size: tuple[int, int] | None = (120, 160)  # camera frames ACT trains on (H, W); None: as recorded (480x640)
@@ -32,7 +34,6 @@ class DemoConfig:
     serve_chunk: int = 16
     serve_exec: int = 8
     bench_clips_per_stratum: int = 3
-    task: str = "follow the operator's whole-body motion"
     skip: frozenset[str] = field(default_factory=frozenset)
     workers: int = 2
 
@@ -40,20 +41,20 @@ class DemoConfig:
         unknown = sorted(set(self.skip) - set(STAGES))
         if unknown:
             raise DemoInputError(f"--skip {','.join(unknown)}: unknown stage(s); the stages are {', '.join(STAGES)}")
-        positive = {"--episodes": self.episodes, "--episode-seconds": self.episode_seconds, "--act-steps": self.act_steps,
-                    "--serve-seconds": self.serve_seconds, "--bench-clips-per-stratum": self.bench_clips_per_stratum,
-                    "--serve-chunk": self.serve_chunk, "--serve-exec": self.serve_exec, "--act-batch-size": self.act_batch_size}
+        positive = {"--episodes": self.episodes, "--act-steps": self.act_steps, "--act-batch-size": self.act_batch_size,
+                    "--serve-seconds": self.serve_seconds,
+                    "--bench-clips-per-stratum": self.bench_clips_per_stratum, "--serve-chunk": self.serve_chunk,
+                    "--serve-exec": self.serve_exec}
         for name, value in positive.items():
             if not value > 0:
                 raise DemoInputError(f"{name} must be positive, got {value}")
         if self.rollout_seconds is not None and not self.rollout_seconds > 0:
             raise DemoInputError(f"--rollout-seconds must be positive, got {self.rollout_seconds}")
-        if self.episode_seconds < 2.0:
-            raise DemoInputError(f"--episode-seconds must be at least 2 (the robot blends into the stream over 1 s), got {self.episode_seconds}")
         if self.serve_exec > self.serve_chunk:
             raise DemoInputError(f"--serve-exec {self.serve_exec} is longer than --serve-chunk {self.serve_chunk}")
 
     def runs(self, stage: str) -> bool:
+        """Whether `stage` runs (not named by --skip)."""
         return stage not in self.skip
 
 

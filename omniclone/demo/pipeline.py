@@ -12,11 +12,11 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable
 
-from omniclone.demo.config import STAGES, DemoConfig, DemoInputError, resolve_bvh
+from omniclone.demo.config import STAGES, TASK, DemoConfig, DemoInputError, resolve_bvh
 
 TITLES = {
     "retarget": "retarget a human mocap clip to the G1",
-    "record": "stream it over UDP into the omniclone_g1 sim robot and record LeRobot episodes",
+    "record": f"record scripted {TASK} episodes through UDP teleop into the omniclone_g1 sim robot (head camera rendered)",
     "vla": "post-train ACT on the episodes and serve it in closed loop",
     "bench": "mini OmniBench: the default tracker and the hold baseline",
     "report": "render the robot and write the report",
@@ -129,17 +129,15 @@ class Demo:
             return retarget_stage(bvh, self.out / "retarget", progress=progress)
 
     def _record(self) -> dict:
-        from omniclone.demo.record import record_episodes
+        from omniclone.demo.record import record_task_episodes
 
-        clip = Path(self._need("retarget", "record")["clip"])
-        cfg = self.config
         with _progress("episodes") as progress:
-            return record_episodes(clip, self.out / "dataset", episodes=cfg.episodes, seconds=cfg.episode_seconds,
-                                   task=cfg.task, progress=progress)
+            return record_task_episodes(self.out / "dataset", episodes=self.config.episodes, progress=progress)
 
     def _vla(self) -> dict:
         from omniclone.vla.downscale import downscaled_copy
         from omniclone.demo.vla import serve_policy, train_act, vla_available
+        from omniclone.embodiment.task_layout import TASK_STRINGS
 
         reason = vla_available()
         if reason:
@@ -155,7 +153,7 @@ class Demo:
         self.say(f"      trained {trained['steps']} steps in {trained['wall_s']:.0f} s (loss {trained['first_loss']:.3g} -> "
                  f"{trained['last_loss']:.3g}); serving {cfg.serve_seconds:g} s with chunk {cfg.serve_chunk}, exec {cfg.serve_exec}")
         served = serve_policy(Path(trained["policy"]), self.out / "vla" / "serve", seconds=cfg.serve_seconds,
-                              chunk=cfg.serve_chunk, exec_steps=cfg.serve_exec, task=cfg.task)
+                              chunk=cfg.serve_chunk, exec_steps=cfg.serve_exec, task=TASK_STRINGS[TASK])
         image = None if cfg.act_image_size is None else list(cfg.act_image_size)
         return {"train": trained, "serve": served, "train_dataset": str(train_on), "image_size": image}
 
@@ -195,7 +193,8 @@ class Demo:
         if stage == "retarget":
             return f"{r['frames']} frames at {r['fps']:g} Hz ({r['duration_s']:.1f} s) from {Path(r['bvh']).name}"
         if stage == "record":
-            return f"{r['episodes']} episodes, {r['frames']} frames at {r['fps']:g} fps in {r['root']}"
+            return (f"{r['episodes']} {r['task']} episodes, {r['frames']} frames at {r['fps']:g} fps in {r['root']}; scripted operator "
+                    f"SR {100 * r['success_rate']:.0f} % ({r['successes']} of {r['episodes']})")
         if stage == "vla":
             s = r["serve"]
             return (f"{s['chunks_executed']} chunks executed, {s['executed_steps']} steps, inference p50 "

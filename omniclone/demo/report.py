@@ -95,24 +95,25 @@ def build_sections(out: Path, results: dict, timings: dict, config: DemoConfig) 
 
     rec = results.get("record")
     if rec:
-        lat = rec["teleop_latency_ms"]
         robot = rec["robot"]
         feats = [[k, v["dtype"], "x".join(str(n) for n in v["shape"])] for k, v in rec["features"].items()]
-        sections.append(("2. Teleoperation and recording", [
-            f"The clip streamed at 50 Hz over UDP on loopback ({rec['frames_sent']} frames sent, {rec['receiver'].get('accepted')} accepted, "
-            f"{rec['receiver'].get('rejected')} rejected) through the teleop receiver (2-frame FIFO, zero-order hold) into the "
-            f"`omniclone_g1` sim robot driven by its {robot.get('controller')}; LeRobot's record loop wrote the dataset.",
+        tasks = sorted({t for strings in rec["task_strings"] for t in strings})
+        sections.append(("2. Recording the task", [
+            f"`omniclone task record {rec['task']}`'s job: a scripted operator plans each episode from the layout it sees "
+            "(reach, grasp, lift, carry, place, release, retract), realises it with whole-body IK while watching the robot's "
+            "hand, and streams it over UDP on loopback through the teleop receiver and FIFO into the `omniclone_g1` sim robot "
+            f"in the `{rec['task']}` scene, driven by its {robot.get('controller')} tracker; LeRobot's record loop wrote the "
+            "dataset, one row per lock-step tick, and each episode's row of `meta/episodes` holds the task's verdict.",
             f"**Dataset** `{rec['root']}`: **{rec['episodes']} episodes, {rec['frames']} frames at {rec['fps']:g} fps** "
-            f"(frames per episode {', '.join(map(str, rec['episode_frames']))}; {rec['expected_frames_per_episode']} would be every "
-            f"50 Hz tick of the episode's wall time; LeRobot's loop recorded {rec['loop_hz'] or 0:.1f} rows per wall-clock second, and the lock-step sim clock "
-            f"gave each row its own consecutive tick), task \"{rec['task']}\".",
+            f"(frames per episode {', '.join(map(str, rec['episode_frames']))}; {rec['wall_s']:.0f} s of recording), "
+            f"task string \"{'; '.join(tasks)}\".",
+            Table(["episode", "layout seed", "frames", "verdict", "cube to target (cm)"],
+                  [[str(e), str(f["task_seed"]), str(n), "success" if f["task_success"] else f["task_failure"],
+                    f"{100 * f['task_object_xy_error_m']:.1f}"]
+                   for e, (f, n) in enumerate(zip(rec["per_episode"], rec["episode_frames"]))]),
             Table(["feature", "dtype", "shape"], feats),
-            Table(["teleop stage (per released frame)", "p50", "p99", "max"],
-                  [[name, _ms(v.get("p50"), 2), _ms(v.get("p99"), 2), _ms(v.get("max"), 2)] for name, v in lat.items()]),
-            f"Robot control loop: {robot.get('ticks')} ticks, {robot.get('deadline_misses')} deadline misses, tick (state, tracker, "
-            f"physics) p50 {_ms(robot.get('tick_ms_p50'))} / p99 {_ms(robot.get('tick_ms_p99'))}; head camera {robot.get('camera_frames')} "
-            f"frames rendered ({_ms(robot.get('camera_mean_render_ms'))} each), {robot.get('camera_dropped')} dropped; "
-            f"observations dropped {robot.get('observation_drops')}, safe holds {robot.get('safe_holds')}.",
+            f"Robot control loop: {robot.get('ticks')} ticks, {robot.get('deadline_misses')} deadline misses, "
+            f"{robot.get('falls')} falls; head camera {robot.get('camera_frames')} frames rendered, {robot.get('camera_dropped')} dropped.",
         ]))
 
     v = results.get("vla")
@@ -163,12 +164,8 @@ def build_sections(out: Path, results: dict, timings: dict, config: DemoConfig) 
         blocks += _section_tables(tables, ("Mini OmniBench", "Falls per stratum (anchor height error > 0.25 m)"))
         sections.append(("4. Mini OmniBench", blocks))
 
-    if rec or v or rollout:
+    if v or rollout:
         rows = []
-        if rec:
-            e2e = rec["teleop_latency_ms"]["capture_to_release"]
-            rows.append(["teleop: frame capture -> released to the robot (UDP + receiver + 2-frame FIFO)", _ms(e2e.get("p50"), 1), _ms(e2e.get("p99"), 1)])
-            rows.append(["robot control tick (tracker + physics + state)", _ms(rec["robot"].get("tick_ms_p50")), _ms(rec["robot"].get("tick_ms_p99"))])
         if rollout:
             rows.append(["tracker `act` (default tracker, ONNX on the CPU)", _ms(rollout["act_ms"].get("p50"), 2), _ms(rollout["act_ms"].get("p99"), 2)])
         if v:

@@ -13,7 +13,7 @@ from omniclone.vla.downscale import parse_size
 
 
 @pytest.mark.parametrize("field,value,option", [
-    ("episodes", 0, "--episodes"), ("episode_seconds", 1.0, "--episode-seconds"), ("act_steps", -3, "--act-steps"),
+    ("episodes", 0, "--episodes"), ("act_steps", -3, "--act-steps"),
     ("serve_seconds", 0.0, "--serve-seconds"), ("bench_clips_per_stratum", 0, "--bench-clips-per-stratum"),
     ("rollout_seconds", -1.0, "--rollout-seconds"),
 ])
@@ -62,7 +62,7 @@ def test_cli_help_and_errors(capsys, tmp_path):
         main(["demo", "--help"])
     assert exc.value.code == 0
     out = capsys.readouterr().out
-    for option in ("--out", "--bvh", "--episodes", "--episode-seconds", "--act-steps", "--serve-seconds",
+    for option in ("--out", "--bvh", "--episodes", "--act-steps", "--serve-seconds",
                    "--bench-clips-per-stratum", "--skip"):
         assert option in out
     assert main(["demo", "--out", str(tmp_path), "--episodes", "0"]) == 2

@@ -14,13 +14,13 @@ from omniclone.cli import main
 from omniclone.demo.vla import vla_available
 
 pytestmark = pytest.mark.slow
-SECONDS, ACT_STEPS, SERVE_SECONDS = 3, 5, 2
+SECONDS, ACT_STEPS, SERVE_SECONDS = 3, 5, 2  # the tracker video's seconds, ACT's training steps, serving seconds
 
 
 @pytest.fixture(scope="module")
 def demo(cmu_bvh, tmp_path_factory) -> dict:
     out = tmp_path_factory.mktemp("demo") / "out"
-    argv = ["demo", "--out", str(out), "--bvh", str(cmu_bvh), "--episodes", "1", "--episode-seconds", str(SECONDS),
+    argv = ["demo", "--out", str(out), "--bvh", str(cmu_bvh), "--episodes", "1",
             "--act-steps", str(ACT_STEPS), "--serve-seconds", str(SERVE_SECONDS), "--rollout-seconds", str(SECONDS), "--bench-clips-per-stratum", "1"]
     if vla_available():
         argv += ["--skip", "vla"]  # only until the VLA bridge is merged; test_vla_stage_ran skips with the reason
@@ -37,19 +37,34 @@ def test_every_stage_ran_and_the_report_lists_their_times(demo):
         assert re.search(rf"\| {stage} \| {run['summary']['timings_s'][stage]:.1f} s \|", md)
 
 
-def test_dataset_has_the_frames_of_50hz_and_the_report_says_so(demo):
+def test_dataset_holds_the_scripted_task_episode_with_its_verdict_and_the_report_says_so(demo):
     from lerobot.datasets import LeRobotDataset
+
+    from omniclone.embodiment.task_layout import TASK_STRINGS, sample_layout
+    from omniclone.tasks.grasp import home_wrists, right_hand_grasp
+    from omniclone.tasks.plan import plan_task
+    from omniclone.tasks.record import SETTLE_S
 
     rec = demo["run"]["stages"]["record"]
     ds = LeRobotDataset("omniclone/demo", root=demo["out"] / "dataset", video_backend="pyav")
-    assert ds.num_episodes == 1 and ds.fps == 50
-    # fewer rows on a starved CPU (LeRobot's wall-clock loop), each one a consecutive lock-step tick
-    assert 0 < ds.num_frames <= SECONDS * 50 and ds.num_frames == rec["frames"] and rec["robot"]["observation_drops"] == 0
+    assert ds.num_episodes == 1 and ds.fps == 50 and rec["task"] == "pick_place"
+    # lock-step: every tick of the layout's plan and its settling time is a row
+    layout = sample_layout("pick_place", 0)
+    planned = int(round((plan_task(layout, right_hand_grasp(layout.object_edge), *home_wrists()).duration + SETTLE_S) * 50))
+    assert planned <= ds.num_frames <= planned + 3 and ds.num_frames == rec["frames"] == sum(rec["episode_frames"])
     assert {"observation.images.head", "observation.state", "action"} <= set(ds.features)
+    assert tuple(ds[0]["observation.images.head"].shape) == (3, 480, 640)
+    episode = ds.meta.episodes[0]
+    assert list(episode["tasks"]) == [TASK_STRINGS["pick_place"]] == rec["task_strings"][0]
+    assert episode["task_name"] == "pick_place" and episode["task_seed"] == 0
+    assert bool(episode["task_success"]) == rec["per_episode"][0]["task_success"] == (rec["successes"] == 1)
+    assert (episode["task_failure"] == "") == bool(episode["task_success"])
+    assert rec["success_rate"] == rec["successes"] / 1
+    assert rec["robot"]["falls"] == 0 and rec["robot"]["camera_frames"] >= 0.5 * ds.num_frames
     md = (demo["out"] / "report.md").read_text()
     assert f"**1 episodes, {ds.num_frames} frames at 50 fps**" in md
-    p50 = rec["teleop_latency_ms"]["capture_to_release"]["p50"]
-    assert f"| {p50:.1f} ms |" in md
+    verdict = "success" if episode["task_success"] else episode["task_failure"]
+    assert f"| 0 | 0 | {ds.num_frames} | {verdict} |" in md
 
 
 def test_bench_table_has_both_policies_and_hold_scores_zero(demo):

@@ -1,5 +1,5 @@
-"""Each demo stage on tiny settings, for real: the CMU clip retargeted, one short episode recorded through UDP
-teleop into the sim robot, its downscaled training copy, the tracker rollout renders, a one-clip-per-stratum OmniBench."""
+"""Each demo stage on tiny settings, for real: the CMU clip retargeted, the record stage's dataset folder rule, the
+tracker rollout renders, a one-clip-per-stratum OmniBench (the recorded task episodes: test_end_to_end)."""
 
 from __future__ import annotations
 
@@ -25,58 +25,21 @@ def test_retarget_stage_writes_a_50hz_g1_clip(retargeted, cmu_bvh):
     assert all(e < 60 for e in r["end_effector_error_mm"].values())  # close to the scaled human's hands and feet
 
 
-@pytest.fixture(scope="module")
-def recorded(retargeted, tmp_path_factory) -> dict:
-    from omniclone.demo.record import record_episodes
+def test_record_stage_replaces_an_earlier_demo_dataset_and_refuses_anything_else(tmp_path):
+    from omniclone.demo.record import RecordingError, _prepare_root
 
-    root = tmp_path_factory.mktemp("demo_record") / "dataset"
-    return record_episodes(Path(retargeted["clip"]), root, episodes=1, seconds=3.0, task="follow the operator")
-
-
-def test_record_stage_writes_a_50hz_lerobot_dataset_from_the_udp_stream(recorded):
-    from lerobot.datasets import LeRobotDataset
-
-    r = recorded
-    assert r["episodes"] == 1 and r["fps"] == 50
-    # LeRobot's loop paces itself by the wall clock, so a starved CPU records fewer rows in the 3 s (its rate is a
-    # benchmark figure); the lock-step sim clock makes every row it does record one consecutive tick with its own frame
-    assert 0 < r["frames"] <= 150 and r["episode_frames"] == [r["frames"]]
-    assert r["robot"]["sim_clock"] == "lockstep" and r["robot"]["observation_drops"] == 0
-    assert r["robot"]["observations"] >= r["frames"]  # the warm-up observation before the episode is not a row
-    ds = LeRobotDataset("omniclone/demo", root=r["root"], video_backend="pyav")
-    ts = np.asarray(ds.hf_dataset["timestamp"], dtype=float)
-    np.testing.assert_allclose(np.diff(ts), 1 / POLICY_HZ, atol=1e-4)  # consecutive 50 Hz ticks
-    assert tuple(ds[len(ds) - 1]["observation.images.head"].shape) == (3, 480, 640)
-    assert r["features"]["observation.state"]["shape"] == [47] and r["features"]["action"]["shape"] == [47]
-    # every command came through the teleop receiver: frames were sent, accepted, and released with their stamps
-    assert r["receiver"]["accepted"] == r["frames_sent"] > 0 and r["receiver"]["rejected"] == 0
-    lat = r["teleop_latency_ms"]
-    # one latency sample per frame released fresh, so at most one per row (a starved sender delivers in bursts, and a
-    # loop period that runs long releases the newer of two due frames)
-    assert 0.2 * r["frames"] < lat["capture_to_release"]["n"] <= r["frames"]
-    assert lat["capture_to_release"]["p50"] > 15  # the 2-frame FIFO's deliberate ~20-40 ms plus transport (and any starvation)
-    assert lat["network"]["p50"] < 5
-    # the 30 Hz head camera in simulated time: about 3 frames per 5 ticks
-    assert r["robot"]["controller"] == "default" and r["robot"]["camera_frames"] >= 0.5 * r["frames"]
-    actions = np.stack(ds.hf_dataset["action"])
-    assert np.ptp(actions[:, :29], axis=0).max() > 0.1  # the recorded command moves: it is the streamed motion
-
-
-def test_downscaled_training_copy_keeps_every_frame(recorded, tmp_path):
-    from lerobot.datasets import LeRobotDataset
-
-    from omniclone.vla.downscale import downscaled_copy
-
-    small = downscaled_copy(Path(recorded["root"]), tmp_path / "small", (120, 160))
-    ds = LeRobotDataset("omniclone/demo", root=small, video_backend="pyav")
-    full = LeRobotDataset("omniclone/demo", root=recorded["root"], video_backend="pyav")
-    assert ds.num_frames == full.num_frames == recorded["frames"]
-    k = len(ds) - 1
-    a, b = ds[k]["observation.images.head"], full[k]["observation.images.head"]
-    assert tuple(a.shape) == (3, 120, 160)
-    # the same picture, area-averaged: its mean colour matches the full frame's
-    np.testing.assert_allclose(a.mean(dim=(1, 2)).numpy(), b.mean(dim=(1, 2)).numpy(), atol=0.03)
-    assert json.loads((Path(recorded["root"]) / "meta" / "info.json").read_text())["features"]["observation.images.head"]["shape"] == [480, 640, 3]
+    earlier = tmp_path / "dataset"
+    (earlier / "meta").mkdir(parents=True)
+    (earlier / "meta" / "info.json").write_text(json.dumps({"robot_type": "omniclone_g1", "fps": 50}))
+    _prepare_root(earlier)
+    assert not earlier.exists()
+    other = tmp_path / "photos"
+    other.mkdir()
+    (other / "keep.jpg").write_bytes(b"x")
+    with pytest.raises(RecordingError, match="not an omniclone_g1 dataset of an earlier demo: choose another --out"):
+        _prepare_root(other)
+    assert (other / "keep.jpg").is_file()
+    _prepare_root(tmp_path / "new")  # a new folder is left for the recorder to create
 
 
 def test_tracker_rollout_renders_and_times_the_tracker(retargeted, tmp_path):
