@@ -40,7 +40,7 @@ BAD = [
     ("dataset export", "TMP OUT --format groot --chunk 0"),
     ("demo", "--episodes 0"),
     ("demo", "--bvh missing.bvh"),
-    ("demo", "--act-image-size nope"),
+    ("demo", "--eval-trials 0"),
     ("retarget", "missing.bvh --out x.npz"),
     ("retarget", "GOOD --out x.npz --fps 0"),
     ("sim-bridge", "--command-timeout 0"),

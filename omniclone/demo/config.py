@@ -28,8 +28,8 @@ class DemoConfig:
     episodes: int = 3  # scripted pick_place episodes recorded (layout seeds 0..)
     act_steps: int = 300
     act_batch_size: int = 4
-    act_image_size: tuple[int, int] | None = (120, 160)  # camera frames ACT trains on (H, W); None: as recorded (480x640)
-    serve_seconds: float = 6.0
+    eval_trials: int = 2  # `omniclone task eval` trials of the trained ACT (its layout seeds 1000..)
+    eval_seconds: float = 15.0  # a trial's time limit (task eval --max-seconds)
     rollout_seconds: float | None = None  # the report's tracker video: None follows the whole retargeted clip
     serve_chunk: int = 16
     serve_exec: int = 8
@@ -42,7 +42,7 @@ class DemoConfig:
         if unknown:
             raise DemoInputError(f"--skip {','.join(unknown)}: unknown stage(s); the stages are {', '.join(STAGES)}")
         positive = {"--episodes": self.episodes, "--act-steps": self.act_steps, "--act-batch-size": self.act_batch_size,
-                    "--serve-seconds": self.serve_seconds,
+                    "--eval-trials": self.eval_trials, "--eval-seconds": self.eval_seconds,
                     "--bench-clips-per-stratum": self.bench_clips_per_stratum, "--serve-chunk": self.serve_chunk,
                     "--serve-exec": self.serve_exec}
         for name, value in positive.items():

@@ -135,27 +135,24 @@ class Demo:
             return record_task_episodes(self.out / "dataset", episodes=self.config.episodes, progress=progress)
 
     def _vla(self) -> dict:
-        from omniclone.vla.downscale import downscaled_copy
-        from omniclone.demo.vla import serve_policy, train_act, vla_available
-        from omniclone.embodiment.task_layout import TASK_STRINGS
+        from omniclone.demo.vla import evaluate_on_task, train_act, vla_available
 
         reason = vla_available()
         if reason:
             raise StageError(f"stage vla cannot run: {reason}; pass --skip vla to run the other stages")
         cfg = self.config
         dataset = Path(self._need("record", "vla")["root"])
-        train_on = dataset
-        if cfg.act_image_size is not None:
-            train_on = downscaled_copy(dataset, self.out / "vla" / "dataset-small", cfg.act_image_size)
         with _progress("ACT steps") as progress:
-            trained = train_act(train_on, self.out / "vla" / "act", steps=cfg.act_steps, batch_size=cfg.act_batch_size,
+            trained = train_act(dataset, self.out / "vla" / "act", steps=cfg.act_steps, batch_size=cfg.act_batch_size,
                                 progress=progress)
         self.say(f"      trained {trained['steps']} steps in {trained['wall_s']:.0f} s (loss {trained['first_loss']:.3g} -> "
-                 f"{trained['last_loss']:.3g}); serving {cfg.serve_seconds:g} s with chunk {cfg.serve_chunk}, exec {cfg.serve_exec}")
-        served = serve_policy(Path(trained["policy"]), self.out / "vla" / "serve", seconds=cfg.serve_seconds,
-                              chunk=cfg.serve_chunk, exec_steps=cfg.serve_exec, task=TASK_STRINGS[TASK])
-        image = None if cfg.act_image_size is None else list(cfg.act_image_size)
-        return {"train": trained, "serve": served, "train_dataset": str(train_on), "image_size": image}
+                 f"{trained['last_loss']:.3g}); evaluating {cfg.eval_trials} {TASK} trials of up to {cfg.eval_seconds:g} s "
+                 f"with chunk {cfg.serve_chunk}, exec {cfg.serve_exec}")
+        with _progress("eval trials") as progress:
+            evaluated = evaluate_on_task(Path(trained["policy"]), self.out / "vla" / "eval", trials=cfg.eval_trials,
+                                         max_seconds=cfg.eval_seconds, chunk=cfg.serve_chunk, exec_steps=cfg.serve_exec,
+                                         progress=progress)
+        return {"train": trained, "eval": evaluated}
 
     def _bench(self) -> dict:
         from omniclone.demo.stages import bench_stage
@@ -196,9 +193,10 @@ class Demo:
             return (f"{r['episodes']} {r['task']} episodes, {r['frames']} frames at {r['fps']:g} fps in {r['root']}; scripted operator "
                     f"SR {100 * r['success_rate']:.0f} % ({r['successes']} of {r['episodes']})")
         if stage == "vla":
-            s = r["serve"]
-            return (f"{s['chunks_executed']} chunks executed, {s['executed_steps']} steps, inference p50 "
-                    f"{_ms(s.get('inference_latency_ms_p50'))}, {s['deadline_misses']} deadline misses")
+            e = r["eval"]
+            reasons = ", ".join(f"{n} x {reason}" for reason, n in e["failure_reasons"].items())
+            return (f"ACT SR {100 * e['success_rate']:.0f} % ({e['successes']} of {e['trials']} trials)"
+                    + (f"; failures: {reasons}" if reasons else ""))
         if stage == "bench":
             return "; ".join(f"{p}: SR {100 * o['sr']:.0f} %, {o['falls']} falls of {o['episodes']}" for p, o in r["overall"].items())
         return f"{r.get('markdown')}"
@@ -223,10 +221,6 @@ def _quiet_encoders() -> None:
 
         restore_quietly._omniclone_quiet = True
         av.logging.restore_default_callback = restore_quietly
-
-
-def _ms(v) -> str:
-    return "-" if v is None else f"{v:.0f} ms"
 
 
 def run_demo(config: DemoConfig, say: Callable[[str], None] = print) -> dict:

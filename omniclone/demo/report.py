@@ -118,33 +118,28 @@ def build_sections(out: Path, results: dict, timings: dict, config: DemoConfig) 
 
     v = results.get("vla")
     if v:
-        t, s = v["train"], v["serve"]
+        t, e = v["train"], v["eval"]
         plot = _loss_plot(t.get("losses") or [], out / "media" / "vla_loss.png")
-        size = "x".join(map(str, v["image_size"])) if v.get("image_size") else "480x640 (as recorded)"
+        image = "x".join(map(str, t["image_shape"][1:])) if t.get("image_shape") else "-"
         blocks: list[Block] = [
-            f"ACT from scratch: **{t['steps']} steps**, batch {t['batch_size']}, head camera at {size}, state and action 47 values, "
-            f"chunk {t['chunk_size']}; {t['wall_s']:.0f} s ({t['s_per_step']:.2f} s per step with start-up) on {t['threads']} CPU threads; "
-            f"loss {t['first_loss']:.3g} -> **{t['last_loss']:.3g}**. Command: `{t['command']}`.",
+            f"ACT from scratch with `{Path(t['recipe']).name}`: **{t['steps']} steps**, batch {t['batch_size']}, width {t.get('dim_model')}, "
+            f"head camera at {image} (the recipe's images.size: vla-train's dataset view holds downscaled videos), state and action "
+            f"47 values, chunk {t['chunk_size']}; {t['wall_s']:.0f} s ({t['s_per_step']:.2f} s per step with start-up) on "
+            f"{t['threads']} CPU threads; loss {t['first_loss']:.3g} -> **{t['last_loss']:.3g}**. Command: `{t['command']}`.",
         ]
         if plot:
             blocks.append(Media(plot, "ACT training loss"))
         blocks += [
-            f"Served with `{s['command']}` in closed loop on the simulated G1 (its {s.get('controller')} below the policy): "
-            f"{s.get('policy')}.",
-            Table(["vla-serve figure", "value"], [
-                ["control ticks (50 Hz)", str(s.get("ticks"))],
-                ["deadline misses / skipped deadlines", f"{s.get('deadline_misses')} / {s.get('skipped_deadlines')}"],
-                ["inference latency p50 / p95 / max", f"{_ms(s.get('inference_latency_ms_p50'), 0)} / {_ms(s.get('inference_latency_ms_p95'), 0)} / {_ms(s.get('inference_latency_ms_max'), 0)}"],
-                ["chunk age at switch p50", _ms(s.get("chunk_age_at_switch_ms_p50"), 0)],
-                ["chunks requested / received / executed", f"{s.get('requests')} / {s.get('chunks_received')} / {s.get('chunks_executed')}"],
-                ["chunks stale / invalid / inference errors", f"{s.get('chunks_stale')} / {s.get('chunks_invalid')} / {s.get('inference_errors')}"],
-                ["executed steps / held ticks / safe holds", f"{s.get('executed_steps')} / {s.get('held_ticks')} / {s.get('safe_holds')}"],
-                ["tick work p50 / p99", f"{_ms(s.get('tick_work_ms_p50'), 2)} / {_ms(s.get('tick_work_ms_p99'), 2)}"],
-                ["FK bridge p50 / p99", f"{_ms(s.get('fk_ms_p50'), 2)} / {_ms(s.get('fk_ms_p99'), 2)}"],
-                ["last chunk problem", s.get("last_chunk_problem") or "none"],
-            ]),
+            f"Evaluated with `{e['command']}`: each trial draws a layout none of the recorded episodes had (seeds "
+            f"{', '.join(map(str, e['seeds']))}), stands the G1 in front of it and serves the policy through vla-serve's loop "
+            f"(chunk {e['chunk']}, exec {e['exec']}, the FK bridge and the {e['controller']} tracker at 50 Hz in real time) until "
+            f"the success rule holds or {e['max_seconds']:g} s pass ({e['wall_s']:.0f} s in all).",
+            Table(["trial", "layout seed", "verdict", "time to success", "chunks executed", "inference p50"],
+                  [[str(i), str(r["seed"]), "success" if r["success"] else r["failure"],
+                    "-" if r["time_to_success_s"] is None else f"{r['time_to_success_s']:.1f} s", str(r["chunks_executed"]),
+                    _ms(r["inference_latency_ms_p50"], 0)] for i, r in enumerate(e["per_trial"])]),
         ]
-        sections.append(("3. VLA post-training and serving", blocks))
+        sections.append(("3. VLA post-training and task evaluation", blocks))
 
     b = results.get("bench")
     if b:
@@ -169,8 +164,10 @@ def build_sections(out: Path, results: dict, timings: dict, config: DemoConfig) 
         if rollout:
             rows.append(["tracker `act` (default tracker, ONNX on the CPU)", _ms(rollout["act_ms"].get("p50"), 2), _ms(rollout["act_ms"].get("p99"), 2)])
         if v:
-            s = v["serve"]
-            rows.append(["VLA inference (ACT chunk of 16, policy process)", _ms(s.get("inference_latency_ms_p50"), 0), _ms(s.get("inference_latency_ms_p95"), 0) + " (p95)"])
+            p50s = sorted(r["inference_latency_ms_p50"] for r in v["eval"]["per_trial"] if r["inference_latency_ms_p50"] is not None)
+            if p50s:
+                rows.append([f"VLA inference (ACT chunk of {v['train']['chunk_size']}, policy process; median of the eval trials' p50)",
+                             _ms(p50s[len(p50s) // 2], 0), "-"])
         sections.insert(1, ("Latency at a glance", [Table(["what", "p50", "p99"], rows)]))
     return sections
 

@@ -1,5 +1,6 @@
-"""Stage 3: ACT post-trained from scratch on the recorded episodes (`omniclone vla-train`) and served in closed
-loop on the simulated G1 (`omniclone vla-serve --chunk 16 --exec 8`), both as the user would run them.
+"""Stage 3: ACT post-trained from scratch on the recorded task episodes (`omniclone vla-train` with the task's
+recipe) and evaluated on unseen layouts (`omniclone task eval`: vla-serve's loop, chunk 16, exec 8), both as the
+user would run them.
 
 Each runs as a child process of the same interpreter, so the figures are those of the real commands and the
 demo's own process holds no torch state between them.
@@ -18,9 +19,12 @@ from pathlib import Path
 from typing import Callable
 
 import omniclone
+from omniclone.demo.config import TASK
 
-ACT_RECIPE = Path(omniclone.__file__).resolve().parents[1] / "recipes" / "vla" / "act.yaml"
+# the task's ACT recipe: its images.size makes vla-train's dataset view hold downscaled copies of the videos
+ACT_RECIPE = Path(omniclone.__file__).resolve().parents[1] / "recipes" / "vla" / f"{TASK}_act.yaml"
 _STEP_LINE = re.compile(r"\bstep:(\d+)\b.*?\bloss:([0-9.eE+-]+)")
+_TRIAL_LINE = re.compile(r"^trial (\d+)/(\d+) ")
 
 
 class VLAStageError(RuntimeError):
@@ -50,7 +54,7 @@ def _omniclone(*args: str) -> list[str]:
 
 def train_act(dataset: Path, out_dir: Path, *, steps: int, batch_size: int, threads: int | None = None,
               progress: Callable[[int, int], None] | None = None) -> dict:
-    """`omniclone vla-train --recipe recipes/vla/act.yaml` for `steps` steps; the checkpoint and the loss curve."""
+    """`omniclone vla-train --recipe ACT_RECIPE` for `steps` steps; the checkpoint and the loss curve."""
     reason = vla_available()
     if reason:
         raise VLAStageError(reason)
@@ -85,11 +89,15 @@ def train_act(dataset: Path, out_dir: Path, *, steps: int, batch_size: int, thre
     if not (model / "config.json").is_file():
         raise VLAStageError(f"omniclone vla-train wrote no checkpoint at {model}; its log: {log_path}")
     config = json.loads((model / "config.json").read_text())
+    image = next((f["shape"] for f in config.get("input_features", {}).values() if f.get("type") == "VISUAL"), None)
     return {
-        "command": " ".join(cmd[1:]).replace("-m omniclone.cli", "omniclone"),
+        "command": _shown(cmd),
+        "recipe": str(ACT_RECIPE),
         "policy": str(model),
         "type": config.get("type"),
         "chunk_size": config.get("chunk_size"),
+        "dim_model": config.get("dim_model"),
+        "image_shape": image,  # (C, H, W) the policy sees
         "steps": steps,
         "batch_size": batch_size,
         "threads": threads,
@@ -102,33 +110,38 @@ def train_act(dataset: Path, out_dir: Path, *, steps: int, batch_size: int, thre
     }
 
 
-def serve_policy(policy: Path, out_dir: Path, *, seconds: float, chunk: int, exec_steps: int, task: str) -> dict:
-    """`omniclone vla-serve --policy P --chunk C --exec E --robot sim` for `seconds`; its status figures."""
+def evaluate_on_task(policy: Path, out_dir: Path, *, trials: int, max_seconds: float, chunk: int, exec_steps: int,
+                     progress: Callable[[int, int], None] | None = None) -> dict:
+    """`omniclone task eval TASK --policy P --trials N --max-seconds S --chunk C --exec E --out FILE`; its figures."""
     reason = vla_available()
     if reason:
         raise VLAStageError(reason)
     out_dir.mkdir(parents=True, exist_ok=True)
-    log = out_dir / "serve.jsonl"
-    summary = log.with_suffix(".summary.json")
-    summary.unlink(missing_ok=True)
-    cmd = _omniclone("vla-serve", "--policy", str(policy), "--chunk", str(chunk), "--exec", str(exec_steps), "--robot", "sim",
-                     "--duration", f"{seconds:g}", "--task", task, "--log", str(log), "--quiet")
+    result = out_dir / "eval.json"
+    result.unlink(missing_ok=True)
+    log_path = out_dir / "task-eval.log"
+    cmd = _omniclone("task", "eval", TASK, "--policy", str(policy), "--trials", str(trials), "--max-seconds", f"{max_seconds:g}",
+                     "--chunk", str(chunk), "--exec", str(exec_steps), "--out", str(result))
     start = time.perf_counter()
     # the control loop and the policy process share the cores: each torch gets one thread
-    result = subprocess.run(cmd, env=offline_env(1), capture_output=True, text=True, timeout=max(300.0, 20 * seconds))
+    with log_path.open("w") as log, subprocess.Popen(cmd, env=offline_env(1), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                                      text=True, bufsize=1) as proc:
+        for line in proc.stdout:
+            log.write(line)
+            m = _TRIAL_LINE.match(line)
+            if m and progress:
+                progress(int(m.group(1)), int(m.group(2)))
+        code = proc.wait()
     wall = time.perf_counter() - start
-    (out_dir / "vla-serve.log").write_text(result.stdout + result.stderr)
-    if result.returncode != 0:
-        raise VLAStageError(f"omniclone vla-serve failed (exit {result.returncode}): {result.stderr.strip()[-1500:]}")
-    if not summary.is_file():
-        raise VLAStageError(f"omniclone vla-serve wrote no summary at {summary}")
-    report = json.loads(summary.read_text())
-    figures = dict(report)  # vla-serve's own summary: ticks, deadline misses, chunks, latency, chunk age
-    figures.update(
-        command=" ".join(cmd[1:]).replace("-m omniclone.cli", "omniclone"),
-        seconds=seconds,
-        wall_s=wall,
-        log=str(log),
-        summary=str(summary),
-    )
+    if code != 0:
+        raise VLAStageError(f"omniclone task eval failed (exit {code}); its log: {log_path}\n" + "".join(log_path.read_text().splitlines(True)[-15:]))
+    if not result.is_file():
+        raise VLAStageError(f"omniclone task eval wrote no figures at {result}; its log: {log_path}")
+    figures = json.loads(result.read_text())  # task eval's own summary: SR, time to success, failure reasons, per trial
+    figures.update(command=_shown(cmd), wall_s=wall, log=str(log_path), out=str(result))
     return figures
+
+
+def _shown(cmd: list[str]) -> str:
+    """The command as a user types it."""
+    return " ".join(cmd[1:]).replace("-m omniclone.cli", "omniclone")

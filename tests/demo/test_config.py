@@ -9,12 +9,12 @@ import pytest
 from omniclone.cli import main
 from omniclone.demo import config as C
 from omniclone.demo.config import DemoConfig, DemoInputError, default_bvh, resolve_bvh
-from omniclone.vla.downscale import parse_size
 
 
 @pytest.mark.parametrize("field,value,option", [
     ("episodes", 0, "--episodes"), ("act_steps", -3, "--act-steps"),
-    ("serve_seconds", 0.0, "--serve-seconds"), ("bench_clips_per_stratum", 0, "--bench-clips-per-stratum"),
+    ("eval_trials", 0, "--eval-trials"), ("eval_seconds", 0.0, "--eval-seconds"),
+    ("bench_clips_per_stratum", 0, "--bench-clips-per-stratum"),
     ("rollout_seconds", -1.0, "--rollout-seconds"),
 ])
 def test_bad_numbers_name_their_option(field, value, option):
@@ -50,23 +50,20 @@ def test_given_bvh_must_exist_and_be_a_bvh(tmp_path):
         resolve_bvh(other)
 
 
-def test_image_size_parsing():
-    assert parse_size("120x160") == (120, 160) and parse_size("native") is None
-    for bad in ("120", "121x160", "axb", "0x160"):
-        with pytest.raises(ValueError):
-            parse_size(bad)
-
-
 def test_cli_help_and_errors(capsys, tmp_path):
     with pytest.raises(SystemExit) as exc:
         main(["demo", "--help"])
     assert exc.value.code == 0
     out = capsys.readouterr().out
-    for option in ("--out", "--bvh", "--episodes", "--act-steps", "--serve-seconds",
+    for option in ("--out", "--bvh", "--episodes", "--act-steps", "--eval-trials", "--eval-seconds",
                    "--bench-clips-per-stratum", "--skip"):
         assert option in out
+    for gone in ("--episode-seconds", "--act-image-size", "--serve-seconds"):  # the clip recorder's and vla-serve's
+        assert gone not in out
     assert main(["demo", "--out", str(tmp_path), "--episodes", "0"]) == 2
     assert "--episodes must be positive" in capsys.readouterr().err
+    assert main(["demo", "--out", str(tmp_path), "--eval-trials", "-1"]) == 2
+    assert "--eval-trials must be positive, got -1" in capsys.readouterr().err
     assert main(["demo", "--out", str(tmp_path), "--skip", "retarget,warp"]) == 2
     assert "--skip warp" in capsys.readouterr().err
     assert main(["demo", "--out", str(tmp_path), "--bvh", str(tmp_path / "none.bvh")]) == 2

@@ -14,14 +14,14 @@ from omniclone.cli import main
 from omniclone.demo.vla import vla_available
 
 pytestmark = pytest.mark.slow
-SECONDS, ACT_STEPS, SERVE_SECONDS = 3, 5, 2  # the tracker video's seconds, ACT's training steps, serving seconds
+SECONDS, ACT_STEPS, EVAL_SECONDS = 3, 5, 3  # the tracker video's seconds, ACT's training steps, the eval trial's limit
 
 
 @pytest.fixture(scope="module")
 def demo(cmu_bvh, tmp_path_factory) -> dict:
     out = tmp_path_factory.mktemp("demo") / "out"
     argv = ["demo", "--out", str(out), "--bvh", str(cmu_bvh), "--episodes", "1",
-            "--act-steps", str(ACT_STEPS), "--serve-seconds", str(SERVE_SECONDS), "--rollout-seconds", str(SECONDS), "--bench-clips-per-stratum", "1"]
+            "--act-steps", str(ACT_STEPS), "--eval-trials", "1", "--eval-seconds", str(EVAL_SECONDS), "--rollout-seconds", str(SECONDS), "--bench-clips-per-stratum", "1"]
     if vla_available():
         argv += ["--skip", "vla"]  # only until the VLA bridge is merged; test_vla_stage_ran skips with the reason
     assert main(argv) == 0
@@ -89,17 +89,25 @@ def test_report_files_exist_and_the_html_is_self_contained(demo):
     assert act["n"] == SECONDS * 50 and f"| {act['p50']:.2f} ms |" in (out / "report.md").read_text()
 
 
-def test_vla_stage_ran(demo):
+def test_vla_stage_trained_act_on_the_task_and_scored_it(demo):
     reason = vla_available()
     if reason:
         pytest.skip(f"stage 3 needs the VLA bridge: {reason}")
     vla = demo["run"]["stages"]["vla"]
-    train, serve = vla["train"], vla["serve"]
+    train, ev = vla["train"], vla["eval"]
+    assert Path(train["recipe"]).name == "pick_place_act.yaml"
     assert train["type"] == "act" and train["chunk_size"] == 16 and len(train["losses"]) >= 2
+    assert train["image_shape"] == [3, 96, 128] and train["dim_model"] == 256  # the recipe's images.size and width
     assert np.isfinite(train["last_loss"]) and train["last_loss"] < train["first_loss"]
-    assert serve["chunk"] == 16 and serve["exec"] == 8
-    assert serve["ticks"] >= 0.9 * SERVE_SECONDS * 50 and serve["chunks_received"] >= 1
-    assert serve["inference_latency_ms_p50"] > 0 and serve["inference_errors"] == 0
-    md = (demo["out"] / "report.md").read_text()
-    assert f"| control ticks (50 Hz) | {serve['ticks']} |" in md
     assert Path(train["policy"], "config.json").is_file()
+    assert ev["task"] == "pick_place" and ev["trials"] == 1 and ev["seeds"] == [1000]  # task eval's own default seed
+    assert ev["chunk"] == 16 and ev["exec"] == 8 and ev["max_seconds"] == EVAL_SECONDS
+    trial = ev["per_trial"][0]
+    assert ev["success_rate"] == ev["successes"] == int(trial["success"])
+    assert trial["chunks_executed"] >= 1 and trial["inference_latency_ms_p50"] > 0  # the policy really ran
+    assert 0.8 * EVAL_SECONDS < trial["seconds"] < 10 * EVAL_SECONDS
+    if not trial["success"]:  # 5 steps of ACT: the cube stays where it was
+        assert trial["unmet"] and sum(ev["failure_reasons"].values()) >= 1 and trial["failure"]
+    md = (demo["out"] / "report.md").read_text()
+    verdict = "success" if trial["success"] else trial["failure"]
+    assert f"| 0 | 1000 | {verdict} |" in md
