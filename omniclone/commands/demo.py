@@ -21,7 +21,8 @@ def register(subparsers) -> None:
             "success verdict; (3) post-train ACT from scratch on them (omniclone vla-train --recipe recipes/vla/" + TASK + "_act.yaml) "
             "and measure its task SR on unseen layouts (omniclone task eval: vla-serve's closed loop); (4) a mini OmniBench of "
             "the default tracker and the hold baseline; (5) a one-page report (Markdown and self-contained HTML): the task's SR "
-            "figures (scripted operator and ACT), the tracker following the retargeted clip, plots, the dataset summary and the latency figures."
+            "table (scripted operator and ACT) with a recorded episode's head-camera video and a third-person render of its "
+            "layout, the tracker following the retargeted clip, plots, the dataset summary and the latency figures."
         ),
         epilog=f"Stages: {', '.join(STAGES)}. Each stage's result is kept in OUT/stages/, so --skip reuses an earlier run's.",
     )

@@ -181,9 +181,23 @@ class Demo:
             rollout = tracker_rollout(Path(retargeted["clip"]), self.out / "media", seconds=self.config.rollout_seconds or float("inf"), progress=progress)
         self.results["rollout"] = rollout
         self._save("rollout", rollout)
+        recorded = self.results.get("record")
+        if recorded:
+            self.results["task_media"] = self._task_media(recorded)
+            self._save("task_media", self.results["task_media"])
         timings = dict(self.timings)
         paths = write_report(self.out, self.results, timings, self.config)
         return {"rollout": rollout, **{k: str(v) for k, v in paths.items()}}
+
+    def _task_media(self, recorded: dict) -> dict:
+        """The report's task videos: the recorded episode 0's head camera, and its layout filmed in the third person."""
+        from omniclone.demo.record import episode_video
+        from omniclone.demo.stages import task_episode_render
+
+        media = self.out / "media"
+        head = episode_video(Path(recorded["root"]), 0, media / "task_head_camera.mp4")
+        third = task_episode_render(recorded["task"], int(recorded["per_episode"][0]["task_seed"]), media)
+        return {"head_camera": head, "third_person": third}
 
     @staticmethod
     def _line(stage: str, r: dict) -> str:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from omniclone.demo.config import STAGES, DemoConfig
+from omniclone.embodiment.task_layout import TASK_STRINGS
 
 
 @dataclass
@@ -82,9 +83,13 @@ def build_sections(out: Path, results: dict, timings: dict, config: DemoConfig) 
             Media(Path(rollout["head_camera"]), "head camera at the end of the rollout"),
         ]))
 
+    rec, v = results.get("record"), results.get("vla")
+    if rec:
+        sections.append((f"The task: {rec['task']}", _task_blocks(rec, v, results.get("task_media"))))
+
     r = results.get("retarget")
     if r:
-        ee = ", ".join(f"{k.removesuffix('_link')} {v:.0f}" for k, v in r["end_effector_error_mm"].items() if "wrist" in k or "ankle" in k)
+        ee = ", ".join(f"{k.removesuffix('_link')} {mm:.0f}" for k, mm in r["end_effector_error_mm"].items() if "wrist" in k or "ankle" in k)
         sections.append(("1. Retargeting", [
             f"`{r['bvh']}`: {r['skeleton']} skeleton, {r['human_frames']} frames at {r['human_fps']:g} fps, operator about "
             f"{r['operator_height_m']:.2f} m; retargeted offline to **{r['frames']} frames at {r['fps']:g} Hz ({r['duration_s']:.1f} s)** "
@@ -93,10 +98,9 @@ def build_sections(out: Path, results: dict, timings: dict, config: DemoConfig) 
             f"joints outside limits {r['joints_outside_limits']}; mean distance to the scaled human (mm): {ee}.",
         ]))
 
-    rec = results.get("record")
     if rec:
         robot = rec["robot"]
-        feats = [[k, v["dtype"], "x".join(str(n) for n in v["shape"])] for k, v in rec["features"].items()]
+        feats = [[k, spec["dtype"], "x".join(str(n) for n in spec["shape"])] for k, spec in rec["features"].items()]
         tasks = sorted({t for strings in rec["task_strings"] for t in strings})
         sections.append(("2. Recording the task", [
             f"`omniclone task record {rec['task']}`'s job: a scripted operator plans each episode from the layout it sees "
@@ -116,7 +120,6 @@ def build_sections(out: Path, results: dict, timings: dict, config: DemoConfig) 
             f"{robot.get('falls')} falls; head camera {robot.get('camera_frames')} frames rendered, {robot.get('camera_dropped')} dropped.",
         ]))
 
-    v = results.get("vla")
     if v:
         t, e = v["train"], v["eval"]
         plot = _loss_plot(t.get("losses") or [], out / "media" / "vla_loss.png")
@@ -170,6 +173,41 @@ def build_sections(out: Path, results: dict, timings: dict, config: DemoConfig) 
                              _ms(p50s[len(p50s) // 2], 0), "-"])
         sections.insert(1, ("Latency at a glance", [Table(["what", "p50", "p99"], rows)]))
     return sections
+
+
+def _task_blocks(rec: dict, v: dict | None, media: dict | None) -> list[Block]:
+    """The task's SR table as the paper gives it (policy, trials, SR), the failures, and the task's videos."""
+    rows = [["scripted operator (the demonstrator; the recorded episodes)", str(rec["episodes"]), _sr(rec["success_rate"])]]
+    failures = ["**Failures of the scripted operator:** " + ("none" if not rec["failures"] else
+                "; ".join(f"layout {seed}: {why}" for seed, why in rec["failures"].items())) + "."]
+    if v:
+        e = v["eval"]
+        rows.append([f"ACT, {v['train']['steps']} steps from scratch (`omniclone task eval`, unseen layouts)", str(e["trials"]),
+                     _sr(e["success_rate"])])
+        reasons = "; ".join(f"{n} of {e['trials']} trials {why}" for why, n in sorted(e["failure_reasons"].items(), key=lambda kv: -kv[1]))
+        median = e.get("time_to_success_s_median")
+        failures.append("**Failures of ACT:** " + (reasons or "none") + ("" if median is None else f"; median time to success {median:.1f} s") + ".")
+    blocks: list[Block] = [
+        f"Scene: {TASK_STRINGS[rec['task']]} (table, cube and target zone drawn per episode from the layout seed; the G1's "
+        "hands with fingers). SR: share of episodes or trials that end with the cube resting in the zone, released, the robot upright.",
+        Table(["policy", "trials", "SR"], rows),
+        *failures,
+    ]
+    if media:
+        head, third = media["head_camera"], media["third_person"]
+        verdict = "success" if rec["per_episode"][head["episode"]]["task_success"] else rec["per_episode"][head["episode"]]["task_failure"]
+        own = "success" if third["success"] else third["failure"]
+        blocks += [
+            Media(Path(head["video"]), f"recorded episode {head['episode']}'s head camera, {head['seconds']:.1f} s at "
+                                       f"{head['fps']:g} fps (layout {rec['per_episode'][head['episode']]['task_seed']}: {verdict})"),
+            Media(Path(third["video"]), f"the same operator on layout {third['seed']} straight on G1Sim, third person "
+                                        f"(no network, its own verdict: {own})"),
+        ]
+    return blocks
+
+
+def _sr(rate: float) -> str:
+    return f"{100 * rate:.1f} %"
 
 
 def _num(x) -> str:

@@ -1,5 +1,5 @@
-"""The demo's stages that need no LeRobot session: retargeting, the mini OmniBench, and the tracker rollout
-that the report's renders come from. Each returns a plain JSON-able dict of what it did and measured."""
+"""The demo's stages that need no LeRobot session: retargeting, the mini OmniBench, and the tracker rollout and
+task episode that the report's renders come from. Each returns a plain JSON-able dict of what it did and measured."""
 
 from __future__ import annotations
 
@@ -151,6 +151,57 @@ def tracker_rollout(clip_path: Path, out_dir: Path, *, seconds: float, video_fps
         "fell_at_s": fell_at,
         "mpjpe_global_mm": float(score.mpjpe_global_mm),
         "act_ms": _percentiles(act_ms),
+    }
+
+
+class _FilmedSim:
+    """A G1Sim that films itself with the chase camera after every `every`-th step; anything else is the sim's own."""
+
+    def __init__(self, sim, video, every: int) -> None:
+        self._sim, self._video, self._every, self._steps = sim, video, every, 0
+
+    def __getattr__(self, name: str):
+        return getattr(self._sim, name)
+
+    def step(self, *args) -> None:
+        from omniclone.embodiment import head as H
+
+        self._sim.step(*args)
+        if self._steps % self._every == 0:
+            self._video.write(self._sim.render(H.TRACKING_CAMERA_NAME, 480, 640))
+        self._steps += 1
+
+
+def task_episode_render(task: str, seed: int, out_dir: Path, *, video_fps: float = 25.0) -> dict:
+    """The scripted operator's episode of layout `seed` straight on G1Sim (`tasks.episode`: no network, no recorder),
+    filmed in the third person; its own verdict, which may differ from the recorded episode's (docs/tasks.md)."""
+    from omniclone.controller.spec import make_controller
+    from omniclone.embodiment.actuation import actuation_of
+    from omniclone.embodiment.task_layout import sample_layout
+    from omniclone.embodiment.timing import POLICY_HZ
+    from omniclone.sim import G1Sim, G1SimConfig
+    from omniclone.sim.video import VideoWriter
+    from omniclone.tasks.episode import run_scripted_episode
+
+    every = max(1, int(round(POLICY_HZ / video_fps)))
+    _, controller = make_controller("default")
+    layout = sample_layout(task, seed)
+    path = Path(out_dir) / "task_episode.mp4"
+    start = time.perf_counter()
+    with G1Sim(G1SimConfig(scene=task, actuation=actuation_of(controller))) as sim, VideoWriter(path, POLICY_HZ / every) as video:
+        figures = run_scripted_episode(layout, controller, _FilmedSim(sim, video, every))
+        frames = video.frames
+    return {
+        "video": str(path),
+        "task": task,
+        "seed": seed,
+        "frames": frames,
+        "video_fps": POLICY_HZ / every,
+        "success": bool(figures.outcome.success),
+        "failure": figures.outcome.failure,
+        "cube_lift_m": figures.cube_lift,
+        "fell": figures.fell,
+        "wall_s": time.perf_counter() - start,
     }
 
 

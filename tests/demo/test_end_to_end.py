@@ -82,7 +82,7 @@ def test_report_files_exist_and_the_html_is_self_contained(demo):
     html = (out / "report.html").read_text()
     for name in ("robot.mp4", "robot.gif", "reference.mp4", "head_camera.png"):
         assert (out / "media" / name).stat().st_size > 10_000
-    assert html.count("data:image/gif;base64,") == 1 and html.count("data:video/mp4;base64,") == 2
+    assert html.count("data:image/gif;base64,") == 1 and html.count("data:video/mp4;base64,") == 4  # tracker, reference, task x 2
     assert html.count("data:image/png;base64,") >= 3  # head camera and the two radar plots
     assert "src=\"media/" not in html and "src=\"/" not in html
     act = demo["run"]["stages"]["report"]["rollout"]["act_ms"]
@@ -111,3 +111,28 @@ def test_vla_stage_trained_act_on_the_task_and_scored_it(demo):
     md = (demo["out"] / "report.md").read_text()
     verdict = "success" if trial["success"] else trial["failure"]
     assert f"| 0 | 1000 | {verdict} |" in md
+
+
+def test_report_has_the_task_sr_table_and_its_videos(demo):
+    from omniclone.sim.video import read_video_frames
+
+    run, out = demo["run"], demo["out"]
+    rec, ev, media = run["stages"]["record"], run["stages"]["vla"]["eval"], run["stages"]["task_media"]
+    md = (out / "report.md").read_text()
+    assert "## The task: pick_place" in md and "| policy | trials | SR |" in md
+    assert f"| scripted operator (the demonstrator; the recorded episodes) | 1 | {100 * rec['success_rate']:.1f} % |" in md
+    assert f"| ACT, {ACT_STEPS} steps from scratch (`omniclone task eval`, unseen layouts) | 1 | {100 * ev['success_rate']:.1f} % |" in md
+    for reason, n in ev["failure_reasons"].items():
+        assert f"{n} of 1 trials {reason}" in md
+    # the recorded episode's head camera, cut from the dataset's video file at half its 50 fps
+    head = media["head_camera"]
+    frames = read_video_frames(head["video"])
+    assert len(frames) == head["frames"] == (rec["episode_frames"][0] + 1) // 2 and frames[0].shape == (480, 640, 3)
+    # the view changes as the head and arm move (measured: a mean of 60 of 255 per channel between the first and middle frame)
+    assert np.abs(frames[len(frames) // 2].astype(float) - frames[0].astype(float)).mean() > 10
+    # the same layout in the third person, its whole plan straight on G1Sim
+    third = media["third_person"]
+    assert third["seed"] == 0 and not third["fell"] and third["frames"] >= rec["episode_frames"][0] // 2 - 3
+    assert (third["failure"] == "") == third["success"]
+    for name in ("task_head_camera.mp4", "task_episode.mp4"):
+        assert (out / "media" / name).stat().st_size > 10_000 and f"](media/{name})" in md
