@@ -1,7 +1,8 @@
 """`omniclone demo` end to end with its defaults: wall time per stage against the 15-minute goal.
 
-Runs the demo as a new user's `make demo` does (after set-up) in a fresh output folder, then reads
-the stage times and headline results from its `demo.json`.
+Runs the demo as a new user's `make demo` does (after set-up) in a fresh output folder, with the
+interpreter running this script (`.venv/bin/python`), then reads the stage times and headline results
+(the pick_place SR of the scripted operator and of ACT) from its `demo.json`.
 """
 
 import os
@@ -26,7 +27,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="omniclone-demo-") as out:
         load_before = os.getloadavg()[0]
         start = time.perf_counter()
-        run = subprocess.run([str(ROOT / ".venv" / "bin" / "omniclone"), "demo", "--out", out], cwd=ROOT, capture_output=True, text=True)
+        run = subprocess.run([sys.executable, "-m", "omniclone.cli", "demo", "--out", out], cwd=ROOT, capture_output=True, text=True)
         wall = time.perf_counter() - start
         if run.returncode != 0:
             raise SystemExit(f"omniclone demo failed ({run.returncode}):\n{run.stderr[-3000:]}")
@@ -35,17 +36,28 @@ def main() -> None:
     stages = result["stages"]
     rows = ["| stage | wall time |", "|---|---:|"] + [f"| {name} | {seconds:.1f} s |" for name, seconds in timings.items()]
     rows.append(f"| **whole command** | **{wall:.1f} s** |")
-    serve = stages.get("vla", {}).get("serve", {})
+    rec = stages["record"]
     facts = [
         f"- `omniclone demo` with its defaults: {wall / 60:.1f} min wall time vs goal < 15 min: {verdict(wall, GOAL_S, higher_is_better=False)} "
         f"(load average {load_before:.1f} at the start).",
-        f"- Dataset: {stages['record'].get('episodes')} episodes, {stages['record'].get('frames')} frames at {stages['record'].get('fps')} fps.",
+        f"- Recording: {rec['episodes']} scripted {rec['task']} episodes (layout seeds {', '.join(str(f['task_seed']) for f in rec['per_episode'])}), "
+        f"{rec['frames']} frames at {rec['fps']:g} fps with the head camera rendered; scripted operator SR "
+        f"{100 * rec['success_rate']:.0f} % ({rec['successes']} of {rec['episodes']}); "
+        f"{rec['robot']['deadline_misses']} deadline misses, {rec['robot']['falls']} falls, {rec['robot']['camera_dropped']} camera frames dropped.",
     ]
-    if serve:
+    for seed, why in rec["failures"].items():
+        facts.append(f"  - layout {seed}: {why}")
+    vla = stages.get("vla")
+    if vla:
+        t, e = vla["train"], vla["eval"]
+        reasons = ", ".join(f"{n} x {why}" for why, n in e["failure_reasons"].items()) or "none"
+        p50s = ", ".join(f"{r['inference_latency_ms_p50']:.0f}" for r in e["per_trial"] if r["inference_latency_ms_p50"] is not None)
         facts.append(
-            f"- vla-serve --chunk {serve['chunk']} --exec {serve['exec']}: {serve['ticks']} ticks, {serve['deadline_misses']} deadline misses, "
-            f"chunks executed / stale / invalid {serve['chunks_executed']} / {serve['chunks_stale']} / {serve['chunks_invalid']}, "
-            f"inference p50 {serve['inference_latency_ms_p50']:.0f} ms."
+            f"- ACT ({Path(t['recipe']).name}): {t['steps']} steps x batch {t['batch_size']} in {t['wall_s']:.0f} s, loss "
+            f"{t['first_loss']:.3g} -> {t['last_loss']:.3g}; `task eval` over {e['trials']} trials of up to {e['max_seconds']:g} s "
+            f"(seeds {', '.join(map(str, e['seeds']))}): SR {100 * e['success_rate']:.0f} % ({e['successes']} of {e['trials']}); "
+            f"failures {reasons}; chunks executed {', '.join(str(r['chunks_executed']) for r in e['per_trial'])}, "
+            f"inference p50 {p50s} ms per trial."
         )
     body = "\n".join(rows) + "\n\n" + "\n".join(facts)
     print(body)

@@ -17,9 +17,9 @@ from omniclone.demo.config import STAGES, TASK, DemoConfig, DemoInputError, reso
 TITLES = {
     "retarget": "retarget a human mocap clip to the G1",
     "record": f"record scripted {TASK} episodes through UDP teleop into the omniclone_g1 sim robot (head camera rendered)",
-    "vla": "post-train ACT on the episodes and serve it in closed loop",
+    "vla": f"post-train ACT on the episodes and measure its {TASK} SR in closed loop (omniclone task eval)",
     "bench": "mini OmniBench: the default tracker and the hold baseline",
-    "report": "render the robot and write the report",
+    "report": "render the robot and the task, and write the report",
 }
 
 
