@@ -12,14 +12,14 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable
 
-from omniclone.demo.config import STAGES, DemoConfig, DemoInputError, resolve_bvh
+from omniclone.demo.config import STAGES, TASK, DemoConfig, DemoInputError, resolve_bvh
 
 TITLES = {
     "retarget": "retarget a human mocap clip to the G1",
-    "record": "stream it over UDP into the omniclone_g1 sim robot and record LeRobot episodes",
-    "vla": "post-train ACT on the episodes and serve it in closed loop",
+    "record": f"record scripted {TASK} episodes through UDP teleop into the omniclone_g1 sim robot (head camera rendered)",
+    "vla": f"post-train ACT on the episodes and measure its {TASK} SR in closed loop (omniclone task eval)",
     "bench": "mini OmniBench: the default tracker and the hold baseline",
-    "report": "render the robot and write the report",
+    "report": "render the robot and the task, and write the report",
 }
 
 
@@ -129,35 +129,30 @@ class Demo:
             return retarget_stage(bvh, self.out / "retarget", progress=progress)
 
     def _record(self) -> dict:
-        from omniclone.demo.record import record_episodes
+        from omniclone.demo.record import record_task_episodes
 
-        clip = Path(self._need("retarget", "record")["clip"])
-        cfg = self.config
         with _progress("episodes") as progress:
-            return record_episodes(clip, self.out / "dataset", episodes=cfg.episodes, seconds=cfg.episode_seconds,
-                                   task=cfg.task, progress=progress)
+            return record_task_episodes(self.out / "dataset", episodes=self.config.episodes, progress=progress)
 
     def _vla(self) -> dict:
-        from omniclone.vla.downscale import downscaled_copy
-        from omniclone.demo.vla import serve_policy, train_act, vla_available
+        from omniclone.demo.vla import evaluate_on_task, train_act, vla_available
 
         reason = vla_available()
         if reason:
             raise StageError(f"stage vla cannot run: {reason}; pass --skip vla to run the other stages")
         cfg = self.config
         dataset = Path(self._need("record", "vla")["root"])
-        train_on = dataset
-        if cfg.act_image_size is not None:
-            train_on = downscaled_copy(dataset, self.out / "vla" / "dataset-small", cfg.act_image_size)
         with _progress("ACT steps") as progress:
-            trained = train_act(train_on, self.out / "vla" / "act", steps=cfg.act_steps, batch_size=cfg.act_batch_size,
+            trained = train_act(dataset, self.out / "vla" / "act", steps=cfg.act_steps, batch_size=cfg.act_batch_size,
                                 progress=progress)
         self.say(f"      trained {trained['steps']} steps in {trained['wall_s']:.0f} s (loss {trained['first_loss']:.3g} -> "
-                 f"{trained['last_loss']:.3g}); serving {cfg.serve_seconds:g} s with chunk {cfg.serve_chunk}, exec {cfg.serve_exec}")
-        served = serve_policy(Path(trained["policy"]), self.out / "vla" / "serve", seconds=cfg.serve_seconds,
-                              chunk=cfg.serve_chunk, exec_steps=cfg.serve_exec, task=cfg.task)
-        image = None if cfg.act_image_size is None else list(cfg.act_image_size)
-        return {"train": trained, "serve": served, "train_dataset": str(train_on), "image_size": image}
+                 f"{trained['last_loss']:.3g}); evaluating {cfg.eval_trials} {TASK} trials of up to {cfg.eval_seconds:g} s "
+                 f"with chunk {cfg.serve_chunk}, exec {cfg.serve_exec}")
+        with _progress("eval trials") as progress:
+            evaluated = evaluate_on_task(Path(trained["policy"]), self.out / "vla" / "eval", trials=cfg.eval_trials,
+                                         max_seconds=cfg.eval_seconds, chunk=cfg.serve_chunk, exec_steps=cfg.serve_exec,
+                                         progress=progress)
+        return {"train": trained, "eval": evaluated}
 
     def _bench(self) -> dict:
         from omniclone.demo.stages import bench_stage
@@ -186,20 +181,36 @@ class Demo:
             rollout = tracker_rollout(Path(retargeted["clip"]), self.out / "media", seconds=self.config.rollout_seconds or float("inf"), progress=progress)
         self.results["rollout"] = rollout
         self._save("rollout", rollout)
+        recorded = self.results.get("record")
+        if recorded:
+            self.results["task_media"] = self._task_media(recorded)
+            self._save("task_media", self.results["task_media"])
         timings = dict(self.timings)
         paths = write_report(self.out, self.results, timings, self.config)
         return {"rollout": rollout, **{k: str(v) for k, v in paths.items()}}
+
+    def _task_media(self, recorded: dict) -> dict:
+        """The report's task videos: the recorded episode 0's head camera, and its layout filmed in the third person."""
+        from omniclone.demo.record import episode_video
+        from omniclone.demo.stages import task_episode_render
+
+        media = self.out / "media"
+        head = episode_video(Path(recorded["root"]), 0, media / "task_head_camera.mp4")
+        third = task_episode_render(recorded["task"], int(recorded["per_episode"][0]["task_seed"]), media)
+        return {"head_camera": head, "third_person": third}
 
     @staticmethod
     def _line(stage: str, r: dict) -> str:
         if stage == "retarget":
             return f"{r['frames']} frames at {r['fps']:g} Hz ({r['duration_s']:.1f} s) from {Path(r['bvh']).name}"
         if stage == "record":
-            return f"{r['episodes']} episodes, {r['frames']} frames at {r['fps']:g} fps in {r['root']}"
+            return (f"{r['episodes']} {r['task']} episodes, {r['frames']} frames at {r['fps']:g} fps in {r['root']}; scripted operator "
+                    f"SR {100 * r['success_rate']:.0f} % ({r['successes']} of {r['episodes']})")
         if stage == "vla":
-            s = r["serve"]
-            return (f"{s['chunks_executed']} chunks executed, {s['executed_steps']} steps, inference p50 "
-                    f"{_ms(s.get('inference_latency_ms_p50'))}, {s['deadline_misses']} deadline misses")
+            e = r["eval"]
+            reasons = ", ".join(f"{n} x {reason}" for reason, n in e["failure_reasons"].items())
+            return (f"ACT SR {100 * e['success_rate']:.0f} % ({e['successes']} of {e['trials']} trials)"
+                    + (f"; failures: {reasons}" if reasons else ""))
         if stage == "bench":
             return "; ".join(f"{p}: SR {100 * o['sr']:.0f} %, {o['falls']} falls of {o['episodes']}" for p, o in r["overall"].items())
         return f"{r.get('markdown')}"
@@ -224,10 +235,6 @@ def _quiet_encoders() -> None:
 
         restore_quietly._omniclone_quiet = True
         av.logging.restore_default_callback = restore_quietly
-
-
-def _ms(v) -> str:
-    return "-" if v is None else f"{v:.0f} ms"
 
 
 def run_demo(config: DemoConfig, say: Callable[[str], None] = print) -> dict:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from omniclone.demo.config import STAGES, DemoConfig
+from omniclone.embodiment.task_layout import TASK_STRINGS
 
 
 @dataclass
@@ -82,9 +83,13 @@ def build_sections(out: Path, results: dict, timings: dict, config: DemoConfig) 
             Media(Path(rollout["head_camera"]), "head camera at the end of the rollout"),
         ]))
 
+    rec, v = results.get("record"), results.get("vla")
+    if rec:
+        sections.append((f"The task: {rec['task']}", _task_blocks(rec, v, results.get("task_media"))))
+
     r = results.get("retarget")
     if r:
-        ee = ", ".join(f"{k.removesuffix('_link')} {v:.0f}" for k, v in r["end_effector_error_mm"].items() if "wrist" in k or "ankle" in k)
+        ee = ", ".join(f"{k.removesuffix('_link')} {mm:.0f}" for k, mm in r["end_effector_error_mm"].items() if "wrist" in k or "ankle" in k)
         sections.append(("1. Retargeting", [
             f"`{r['bvh']}`: {r['skeleton']} skeleton, {r['human_frames']} frames at {r['human_fps']:g} fps, operator about "
             f"{r['operator_height_m']:.2f} m; retargeted offline to **{r['frames']} frames at {r['fps']:g} Hz ({r['duration_s']:.1f} s)** "
@@ -93,57 +98,51 @@ def build_sections(out: Path, results: dict, timings: dict, config: DemoConfig) 
             f"joints outside limits {r['joints_outside_limits']}; mean distance to the scaled human (mm): {ee}.",
         ]))
 
-    rec = results.get("record")
     if rec:
-        lat = rec["teleop_latency_ms"]
         robot = rec["robot"]
-        feats = [[k, v["dtype"], "x".join(str(n) for n in v["shape"])] for k, v in rec["features"].items()]
-        sections.append(("2. Teleoperation and recording", [
-            f"The clip streamed at 50 Hz over UDP on loopback ({rec['frames_sent']} frames sent, {rec['receiver'].get('accepted')} accepted, "
-            f"{rec['receiver'].get('rejected')} rejected) through the teleop receiver (2-frame FIFO, zero-order hold) into the "
-            f"`omniclone_g1` sim robot driven by its {robot.get('controller')}; LeRobot's record loop wrote the dataset.",
+        feats = [[k, spec["dtype"], "x".join(str(n) for n in spec["shape"])] for k, spec in rec["features"].items()]
+        tasks = sorted({t for strings in rec["task_strings"] for t in strings})
+        sections.append(("2. Recording the task", [
+            f"`omniclone task record {rec['task']}`'s job: a scripted operator plans each episode from the layout it sees "
+            "(reach, grasp, lift, carry, place, release, retract), realises it with whole-body IK while watching the robot's "
+            "hand, and streams it over UDP on loopback through the teleop receiver and FIFO into the `omniclone_g1` sim robot "
+            f"in the `{rec['task']}` scene, driven by its {robot.get('controller')} tracker; LeRobot's record loop wrote the "
+            "dataset, one row per lock-step tick, and each episode's row of `meta/episodes` holds the task's verdict.",
             f"**Dataset** `{rec['root']}`: **{rec['episodes']} episodes, {rec['frames']} frames at {rec['fps']:g} fps** "
-            f"(frames per episode {', '.join(map(str, rec['episode_frames']))}; {rec['expected_frames_per_episode']} would be every "
-            f"50 Hz tick of the episode's wall time; LeRobot's loop recorded {rec['loop_hz'] or 0:.1f} rows per wall-clock second, and the lock-step sim clock "
-            f"gave each row its own consecutive tick), task \"{rec['task']}\".",
+            f"(frames per episode {', '.join(map(str, rec['episode_frames']))}; {rec['wall_s']:.0f} s of recording), "
+            f"task string \"{'; '.join(tasks)}\".",
+            Table(["episode", "layout seed", "frames", "verdict", "cube to target (cm)"],
+                  [[str(e), str(f["task_seed"]), str(n), "success" if f["task_success"] else f["task_failure"],
+                    f"{100 * f['task_object_xy_error_m']:.1f}"]
+                   for e, (f, n) in enumerate(zip(rec["per_episode"], rec["episode_frames"]))]),
             Table(["feature", "dtype", "shape"], feats),
-            Table(["teleop stage (per released frame)", "p50", "p99", "max"],
-                  [[name, _ms(v.get("p50"), 2), _ms(v.get("p99"), 2), _ms(v.get("max"), 2)] for name, v in lat.items()]),
-            f"Robot control loop: {robot.get('ticks')} ticks, {robot.get('deadline_misses')} deadline misses, tick (state, tracker, "
-            f"physics) p50 {_ms(robot.get('tick_ms_p50'))} / p99 {_ms(robot.get('tick_ms_p99'))}; head camera {robot.get('camera_frames')} "
-            f"frames rendered ({_ms(robot.get('camera_mean_render_ms'))} each), {robot.get('camera_dropped')} dropped; "
-            f"observations dropped {robot.get('observation_drops')}, safe holds {robot.get('safe_holds')}.",
+            f"Robot control loop: {robot.get('ticks')} ticks, {robot.get('deadline_misses')} deadline misses, "
+            f"{robot.get('falls')} falls; head camera {robot.get('camera_frames')} frames rendered, {robot.get('camera_dropped')} dropped.",
         ]))
 
-    v = results.get("vla")
     if v:
-        t, s = v["train"], v["serve"]
+        t, e = v["train"], v["eval"]
         plot = _loss_plot(t.get("losses") or [], out / "media" / "vla_loss.png")
-        size = "x".join(map(str, v["image_size"])) if v.get("image_size") else "480x640 (as recorded)"
+        image = "x".join(map(str, t["image_shape"][1:])) if t.get("image_shape") else "-"
         blocks: list[Block] = [
-            f"ACT from scratch: **{t['steps']} steps**, batch {t['batch_size']}, head camera at {size}, state and action 47 values, "
-            f"chunk {t['chunk_size']}; {t['wall_s']:.0f} s ({t['s_per_step']:.2f} s per step with start-up) on {t['threads']} CPU threads; "
-            f"loss {t['first_loss']:.3g} -> **{t['last_loss']:.3g}**. Command: `{t['command']}`.",
+            f"ACT from scratch with `{Path(t['recipe']).name}`: **{t['steps']} steps**, batch {t['batch_size']}, width {t.get('dim_model')}, "
+            f"head camera at {image} (the recipe's images.size: vla-train's dataset view holds downscaled videos), state and action "
+            f"47 values, chunk {t['chunk_size']}; {t['wall_s']:.0f} s ({t['s_per_step']:.2f} s per step with start-up) on "
+            f"{t['threads']} CPU threads; loss {t['first_loss']:.3g} -> **{t['last_loss']:.3g}**. Command: `{t['command']}`.",
         ]
         if plot:
             blocks.append(Media(plot, "ACT training loss"))
         blocks += [
-            f"Served with `{s['command']}` in closed loop on the simulated G1 (its {s.get('controller')} below the policy): "
-            f"{s.get('policy')}.",
-            Table(["vla-serve figure", "value"], [
-                ["control ticks (50 Hz)", str(s.get("ticks"))],
-                ["deadline misses / skipped deadlines", f"{s.get('deadline_misses')} / {s.get('skipped_deadlines')}"],
-                ["inference latency p50 / p95 / max", f"{_ms(s.get('inference_latency_ms_p50'), 0)} / {_ms(s.get('inference_latency_ms_p95'), 0)} / {_ms(s.get('inference_latency_ms_max'), 0)}"],
-                ["chunk age at switch p50", _ms(s.get("chunk_age_at_switch_ms_p50"), 0)],
-                ["chunks requested / received / executed", f"{s.get('requests')} / {s.get('chunks_received')} / {s.get('chunks_executed')}"],
-                ["chunks stale / invalid / inference errors", f"{s.get('chunks_stale')} / {s.get('chunks_invalid')} / {s.get('inference_errors')}"],
-                ["executed steps / held ticks / safe holds", f"{s.get('executed_steps')} / {s.get('held_ticks')} / {s.get('safe_holds')}"],
-                ["tick work p50 / p99", f"{_ms(s.get('tick_work_ms_p50'), 2)} / {_ms(s.get('tick_work_ms_p99'), 2)}"],
-                ["FK bridge p50 / p99", f"{_ms(s.get('fk_ms_p50'), 2)} / {_ms(s.get('fk_ms_p99'), 2)}"],
-                ["last chunk problem", s.get("last_chunk_problem") or "none"],
-            ]),
+            f"Evaluated with `{e['command']}`: each trial draws a layout none of the recorded episodes had (seeds "
+            f"{', '.join(map(str, e['seeds']))}), stands the G1 in front of it and serves the policy through vla-serve's loop "
+            f"(chunk {e['chunk']}, exec {e['exec']}, the FK bridge and the {e['controller']} tracker at 50 Hz in real time) until "
+            f"the success rule holds or {e['max_seconds']:g} s pass ({e['wall_s']:.0f} s in all).",
+            Table(["trial", "layout seed", "verdict", "time to success", "chunks executed", "inference p50"],
+                  [[str(i), str(r["seed"]), "success" if r["success"] else r["failure"],
+                    "-" if r["time_to_success_s"] is None else f"{r['time_to_success_s']:.1f} s", str(r["chunks_executed"]),
+                    _ms(r["inference_latency_ms_p50"], 0)] for i, r in enumerate(e["per_trial"])]),
         ]
-        sections.append(("3. VLA post-training and serving", blocks))
+        sections.append(("3. VLA post-training and task evaluation", blocks))
 
     b = results.get("bench")
     if b:
@@ -163,19 +162,52 @@ def build_sections(out: Path, results: dict, timings: dict, config: DemoConfig) 
         blocks += _section_tables(tables, ("Mini OmniBench", "Falls per stratum (anchor height error > 0.25 m)"))
         sections.append(("4. Mini OmniBench", blocks))
 
-    if rec or v or rollout:
+    if v or rollout:
         rows = []
-        if rec:
-            e2e = rec["teleop_latency_ms"]["capture_to_release"]
-            rows.append(["teleop: frame capture -> released to the robot (UDP + receiver + 2-frame FIFO)", _ms(e2e.get("p50"), 1), _ms(e2e.get("p99"), 1)])
-            rows.append(["robot control tick (tracker + physics + state)", _ms(rec["robot"].get("tick_ms_p50")), _ms(rec["robot"].get("tick_ms_p99"))])
         if rollout:
             rows.append(["tracker `act` (default tracker, ONNX on the CPU)", _ms(rollout["act_ms"].get("p50"), 2), _ms(rollout["act_ms"].get("p99"), 2)])
         if v:
-            s = v["serve"]
-            rows.append(["VLA inference (ACT chunk of 16, policy process)", _ms(s.get("inference_latency_ms_p50"), 0), _ms(s.get("inference_latency_ms_p95"), 0) + " (p95)"])
+            p50s = sorted(r["inference_latency_ms_p50"] for r in v["eval"]["per_trial"] if r["inference_latency_ms_p50"] is not None)
+            if p50s:
+                rows.append([f"VLA inference (ACT chunk of {v['train']['chunk_size']}, policy process; median of the eval trials' p50)",
+                             _ms(p50s[len(p50s) // 2], 0), "-"])
         sections.insert(1, ("Latency at a glance", [Table(["what", "p50", "p99"], rows)]))
     return sections
+
+
+def _task_blocks(rec: dict, v: dict | None, media: dict | None) -> list[Block]:
+    """The task's SR table as the paper gives it (policy, trials, SR), the failures, and the task's videos."""
+    rows = [["scripted operator (the demonstrator; the recorded episodes)", str(rec["episodes"]), _sr(rec["success_rate"])]]
+    failures = ["**Failures of the scripted operator:** " + ("none" if not rec["failures"] else
+                "; ".join(f"layout {seed}: {why}" for seed, why in rec["failures"].items())) + "."]
+    if v:
+        e = v["eval"]
+        rows.append([f"ACT, {v['train']['steps']} steps from scratch (`omniclone task eval`, unseen layouts)", str(e["trials"]),
+                     _sr(e["success_rate"])])
+        reasons = "; ".join(f"{n} of {e['trials']} trials {why}" for why, n in sorted(e["failure_reasons"].items(), key=lambda kv: -kv[1]))
+        median = e.get("time_to_success_s_median")
+        failures.append("**Failures of ACT:** " + (reasons or "none") + ("" if median is None else f"; median time to success {median:.1f} s") + ".")
+    blocks: list[Block] = [
+        f"Scene: {TASK_STRINGS[rec['task']]} (table, cube and target zone drawn per episode from the layout seed; the G1's "
+        "hands with fingers). SR: share of episodes or trials that end with the cube resting in the zone, released, the robot upright.",
+        Table(["policy", "trials", "SR"], rows),
+        *failures,
+    ]
+    if media:
+        head, third = media["head_camera"], media["third_person"]
+        verdict = "success" if rec["per_episode"][head["episode"]]["task_success"] else rec["per_episode"][head["episode"]]["task_failure"]
+        own = "success" if third["success"] else third["failure"]
+        blocks += [
+            Media(Path(head["video"]), f"recorded episode {head['episode']}'s head camera, {head['seconds']:.1f} s at "
+                                       f"{head['fps']:g} fps (layout {rec['per_episode'][head['episode']]['task_seed']}: {verdict})"),
+            Media(Path(third["video"]), f"the same operator on layout {third['seed']} straight on G1Sim, third person "
+                                        f"(no network, its own verdict: {own})"),
+        ]
+    return blocks
+
+
+def _sr(rate: float) -> str:
+    return f"{100 * rate:.1f} %"
 
 
 def _num(x) -> str:
