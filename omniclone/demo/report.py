@@ -137,10 +137,10 @@ def build_sections(out: Path, results: dict, timings: dict, config: DemoConfig) 
             f"{', '.join(map(str, e['seeds']))}), stands the G1 in front of it and serves the policy through vla-serve's loop "
             f"(chunk {e['chunk']}, exec {e['exec']}, the FK bridge and the {e['controller']} tracker at 50 Hz in real time) until "
             f"the success rule holds or {e['max_seconds']:g} s pass ({e['wall_s']:.0f} s in all).",
-            Table(["trial", "layout seed", "verdict", "time to success", "chunks executed", "inference p50"],
+            Table(["trial", "layout seed", "verdict", "time to success", "chunks executed", "chunks rejected", "inference p50"],
                   [[str(i), str(r["seed"]), "success" if r["success"] else r["failure"],
                     "-" if r["time_to_success_s"] is None else f"{r['time_to_success_s']:.1f} s", str(r["chunks_executed"]),
-                    _ms(r["inference_latency_ms_p50"], 0)] for i, r in enumerate(e["per_trial"])]),
+                    str(r.get("chunks_invalid", "-")), _ms(r["inference_latency_ms_p50"], 0)] for i, r in enumerate(e["per_trial"])]),
         ]
         sections.append(("3. VLA post-training and task evaluation", blocks))
 

@@ -126,6 +126,9 @@ class SimBackend:
         self.camera: FrameTimeline | None = None if camera == "none" else FrameTimeline()
         self.hands = FirstOrderHands(hand_time_constant_s)
         self.sim: G1Sim | None = None
+        # held while the control loop steps or resets the sim, so other threads (a task's judge, a scripted operator
+        # watching the cube) never read MuJoCo's data mid-step: its contact list is rebuilt inside every step
+        self.step_lock = threading.Lock()
         self._movable = np.zeros(0, dtype=np.int64)  # the task scene's geoms that move between episodes
         self._capture_depth = capture_depth
         self._capture = _Capture(capture_depth)
@@ -189,17 +192,26 @@ class SimBackend:
         # between the physics steps of a control period.
         physical = self.sim.has_hands
         hands = targets.hands if physical else None  # the fingers' setpoints hold for the period once written
-        for _ in range(self.actuation.decimation):
-            self.sim.step(targets.joints, targets.head, hands)
-            hands = None
-            self._maybe_capture()
+        with self.step_lock:
+            for _ in range(self.actuation.decimation):
+                self.sim.step(targets.joints, targets.head, hands)
+                hands = None
+                self._maybe_capture()
         if not physical:
             self.hands.step(targets.hands, POLICY_DT)
         self._watch_for_falls()
 
     def task_outcome(self) -> TaskOutcome | None:
-        """The current episode scored by its task's success rule (None in the empty scene)."""
-        return None if self.layout is None else task_outcome(self.sim, self.layout)
+        """The current episode scored by its task's success rule (None in the empty scene); safe from any thread."""
+        if self.layout is None:
+            return None
+        with self.step_lock:
+            return task_outcome(self.sim, self.layout)
+
+    def object_position(self) -> np.ndarray:
+        """The task cube's centre (world, m) between control periods; safe from any thread."""
+        with self.step_lock:
+            return self.sim.object_pose()[0]
 
     def _watch_for_falls(self) -> None:
         z = float(self.sim.data.qpos[2])
@@ -216,8 +228,9 @@ class SimBackend:
             if self.layout is None or layout.task != self.scene:
                 raise ValueError(f"sim back-end: a {layout.task} layout does not fit the {self.scene} scene")
             self.layout = layout
-        self.sim.reset(frame, head=frame.head_pos if frame is not None else None, layout=self.layout)
-        self.sim.data.time = t + POLICY_DT
+        with self.step_lock:
+            self.sim.reset(frame, head=frame.head_pos if frame is not None else None, layout=self.layout)
+            self.sim.data.time = t + POLICY_DT
         self.hands.pos = HAND_DEFAULT.copy() if frame is None or frame.hand_pos is None else np.asarray(frame.hand_pos, dtype=np.float64).copy()
         if self.camera is not None:
             if self.sim.time + 1e-9 < self._next_capture / self.camera_hz:  # the next capture is brought forward to now

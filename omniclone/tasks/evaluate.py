@@ -45,6 +45,7 @@ class TrialResult:
     unmet: tuple[str, ...]  # the success rule's failed conditions (`TaskOutcome.unmet`)
     seconds: float
     chunks_executed: int
+    chunks_invalid: int  # chunks the bridge rejected (out of range, too fast): a policy that never moves shows here
     inference_latency_ms_p50: float | None
 
 
@@ -131,5 +132,5 @@ def _trial(server, backend, seed: int, settings: EvalSettings) -> TrialResult:
     final = backend.task_outcome()
     return TrialResult(seed=seed, success=final.success, time_to_success_s=holding_since if final.success else None,
                        failure="" if final.success else final.failure, unmet=final.unmet, seconds=time.perf_counter() - start,
-                       chunks_executed=int(report.get("chunks_executed", 0)),
+                       chunks_executed=int(report.get("chunks_executed", 0)), chunks_invalid=int(report.get("chunks_invalid", 0)),
                        inference_latency_ms_p50=report.get("inference_latency_ms_p50"))

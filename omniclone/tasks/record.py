@@ -98,7 +98,7 @@ class OperatorStream:
 
     def _cube(self) -> np.ndarray:
         """Where the operator sees the cube: the simulated scene's cube (read between the control thread's steps)."""
-        return self.robot.backend.sim.object_pose()[0]
+        return self.robot.backend.object_position()
 
     def _send(self, frame) -> None:
         now = time.monotonic_ns()

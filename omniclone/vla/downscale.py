@@ -1,45 +1,19 @@
-"""A copy of a recorded LeRobot dataset whose camera videos are downscaled, for training a vision policy on a CPU.
+"""A recorded LeRobot dataset's camera videos downscaled, for training a vision policy on a CPU (`vla-train`'s
+`images.size` writes its training view's videos with it).
 
 ACT's ResNet-18 on the G1's 480x640 head camera costs seconds per training step and ~1.3 s per chunk on a
 2-core CPU, longer than a 16-step chunk lasts (0.32 s). Trained on 120x160 frames (the same camera, area-
 averaged), both shrink ~16x; `vla-serve` resizes the live camera to the policy's input size the same way.
-Everything but the videos and the image feature shapes is copied unchanged; the recorded dataset is not touched.
+The recorded dataset is not touched.
 """
 
 from __future__ import annotations
 
-import json
-import shutil
 from pathlib import Path
 
 import numpy as np
 
 from omniclone.sim.video import VideoWriter
-
-
-def parse_size(text: str) -> tuple[int, int] | None:
-    """'HxW' -> (H, W); 'native' -> None (train on the recorded frames as they are)."""
-    if text.strip().lower() == "native":
-        return None
-    try:
-        h, w = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise ValueError(f"expected HEIGHTxWIDTH (e.g. 120x160) or 'native', got {text!r}") from None
-    if h <= 0 or w <= 0 or h % 2 or w % 2:
-        raise ValueError(f"image size {text!r}: height and width must be positive and even (H.264)")
-    return h, w
-
-
-def downscaled_copy(root: Path, dst: Path, size: tuple[int, int]) -> Path:
-    """Copy the dataset at `root` to `dst` with every video frame resized to `size` (H, W); returns `dst`."""
-    root, dst = Path(root), Path(dst)
-    if dst.exists():
-        shutil.rmtree(dst)
-    shutil.copytree(root, dst, ignore=shutil.ignore_patterns("videos", ".omniclone-staging"))
-    info_path = dst / "meta" / "info.json"
-    info = downscale_videos(root, dst, json.loads(info_path.read_text()), size)
-    info_path.write_text(json.dumps(info, indent=4))
-    return dst
 
 
 def downscale_videos(root: Path, dst: Path, info: dict, size: tuple[int, int]) -> dict:

@@ -20,7 +20,9 @@ from omniclone.embodiment.timing import POLICY_DT
 from omniclone.vla.action_space import BASE_HEIGHT, BASE_VELOCITY, HANDS, HEAD, JOINTS, PLAN_DIM, WAIST_QUAT, ActionSpace
 
 JOINT_TOLERANCE: float = 0.1  # rad beyond a joint's range before the chunk is rejected (within: clipped)
-HAND_TOLERANCE: float = 0.05  # closure fraction beyond [0, 1]
+# closure fraction beyond [0, 1]: a few hundred ACT steps regress an open hand to about -0.1, which clipping
+# handles; a wrong hand layout (Inspire registers are 0-1000) is far beyond it
+HAND_TOLERANCE: float = 0.2
 HEAD_TOLERANCE: float = 0.1  # rad beyond the head's range
 BASE_HEIGHT_RANGE: tuple[float, float] = (0.3, 1.0)  # m, pelvis height a G1 can take
 MAX_BASE_SPEED: float = 3.0  # m/s in any planar direction, rad/s in yaw

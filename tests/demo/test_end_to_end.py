@@ -48,9 +48,10 @@ def test_dataset_holds_the_scripted_task_episode_with_its_verdict_and_the_report
     rec = demo["run"]["stages"]["record"]
     ds = LeRobotDataset("omniclone/demo", root=demo["out"] / "dataset", video_backend="pyav")
     assert ds.num_episodes == 1 and ds.fps == 50 and rec["task"] == "pick_place"
-    # lock-step: every tick of the layout's plan and its settling time is a row
+    # lock-step: every tick of the layout's plan, the operator's waits at its gates and the settling time is a row
     layout = sample_layout("pick_place", 0)
     planned = int(round((plan_task(layout, right_hand_grasp(layout.object_edge), *home_wrists()).duration + SETTLE_S) * 50))
+    planned += sum(rec["per_episode"][0]["operator_waited_frames"].values())
     assert planned <= ds.num_frames <= planned + 3 and ds.num_frames == rec["frames"] == sum(rec["episode_frames"])
     assert {"observation.images.head", "observation.state", "action"} <= set(ds.features)
     assert tuple(ds[0]["observation.images.head"].shape) == (3, 480, 640)

@@ -53,3 +53,32 @@ def test_the_empty_scene_keeps_first_order_hands_and_has_no_task():
         assert 0.1 < b.read_hands()[0] < 0.3  # one 20 ms step of the 0.1 s first-order response
     finally:
         b.disconnect()
+
+
+def test_the_episode_can_be_judged_from_another_thread_while_the_loop_steps(backend):
+    """`task eval` judges each trial from its own thread while vla-serve's loop steps the sim; MuJoCo rebuilds its contact
+    list inside every step, so an unguarded read once failed there (IndexError out of data.contact)."""
+    import threading
+
+    backend.reset_pose(None, layout=sample_layout("pick_place", 8))
+    state = backend.read_state()
+    targets = Targets(state.joint_pos.copy(), np.zeros(2), np.zeros(NUM_HAND_JOINTS))
+    stop, seen, errors = threading.Event(), [], []
+
+    def judge() -> None:
+        try:
+            while not stop.is_set():
+                seen.append((backend.task_outcome(), backend.object_position()))
+        except BaseException as exc:  # noqa: BLE001 - reported below
+            errors.append(exc)
+
+    thread = threading.Thread(target=judge)
+    thread.start()
+    try:
+        for _ in range(150):
+            backend.write_targets(targets)
+    finally:
+        stop.set()
+        thread.join()
+    assert errors == [] and len(seen) > 10
+    assert all(o is not None and p.shape == (3,) for o, p in seen)

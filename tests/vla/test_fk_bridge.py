@@ -160,8 +160,11 @@ def test_validation_rejects_what_must_not_move_the_robot():
     over = good.copy()
     over[:, 3] = joint_limits().upper[3] + 0.05
     over[:, 29] = 1.03
+    over[:, 30] = -0.1  # a briefly trained ACT's open hand
     clipped = validate_chunk(over, space, 16, limits)
-    assert clipped[0, 3] == joint_limits().upper[3] and clipped[0, 29] == 1.0
+    assert clipped[0, 3] == joint_limits().upper[3] and clipped[0, 29] == 1.0 and clipped[0, 30] == 0.0
+    with pytest.raises(ChunkError, match="outside"):  # hand registers (0-1000) instead of closures
+        validate_chunk(good + np.where(np.arange(47) == 30, 500.0, 0.0), space, 16, limits)
     # a regressed waist quaternion (norm 0.84, as a briefly trained ACT gives) is normalised
     shrunk = good * np.where((np.arange(47) >= 41) & (np.arange(47) < 45), 0.84, 1.0)
     normalised = validate_chunk(shrunk, space, 16, limits)
