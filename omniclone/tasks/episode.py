@@ -27,6 +27,9 @@ class EpisodeFigures:
     wrist_error_at_grasp: float  # m, planned vs measured right wrist when the hand starts to close
     cube_lift: float  # m, highest the cube rose above its start
     fell: bool
+    ticks: int  # policy ticks the episode ran: the plan, every gate's wait and the settle
+    waited: dict[str, int]  # frames the operator held at each gate
+    plan_frames: int  # the plan's own length, without the waits
 
 
 def run_scripted_episode(layout: TaskLayout, controller, sim, operator: ScriptedOperator | None = None,
@@ -46,11 +49,12 @@ def run_scripted_episode(layout: TaskLayout, controller, sim, operator: Scripted
     start_z = sim.object_pose()[0][2]
     close_i = int(round(next(p.start for p in plan.phases if p.name == "close") * fps))
     settle = int(round(SETTLE_S * fps))
-    lift, grasp_error, fell, end_k = 0.0, float("nan"), False, None
+    lift, grasp_error, fell, end_k, ticks = 0.0, float("nan"), False, None, 0
     for k in range(operator.max_frames + settle):
         tracked = tracked_frame()
         action = controller.act(state, window())
         sim.step(action.joint_targets, action.head_targets, tracked.hand_pos)
+        ticks += 1
         state = sim.state()
         wrist = state.body_pos[HAND_INDICES[RIGHT]]
         cube = sim.object_pose()[0]
@@ -64,4 +68,5 @@ def run_scripted_episode(layout: TaskLayout, controller, sim, operator: Scripted
             end_k = k + settle
         if end_k is not None and k >= end_k:
             break
-    return EpisodeFigures(task_outcome(sim, layout), grasp_error, lift, fell)
+    return EpisodeFigures(task_outcome(sim, layout), grasp_error, lift, fell, ticks, dict(operator.waited),
+                          operator.num_frames)

@@ -133,7 +133,10 @@ def test_report_has_the_task_sr_table_and_its_videos(demo):
     assert np.abs(frames[len(frames) // 2].astype(float) - frames[0].astype(float)).mean() > 10
     # the same layout in the third person, its whole plan straight on G1Sim
     third = media["third_person"]
-    assert third["seed"] == 0 and not third["fell"] and third["frames"] >= rec["episode_frames"][0] // 2 - 3
+    # its length is its own: the plan plus the gates' waits, which differ from the recorded episode's (measured: 894 and 974 ticks)
+    assert third["seed"] == 0 and not third["fell"] and third["frames"] == (third["ticks"] + 1) // 2
+    assert third["ticks"] >= third["plan_frames"] + sum(third["operator_waited_frames"].values())
+    assert third["plan_frames"] > 0.6 * rec["episode_frames"][0]
     assert (third["failure"] == "") == third["success"]
     for name in ("task_head_camera.mp4", "task_episode.mp4"):
         assert (out / "media" / name).stat().st_size > 10_000 and f"](media/{name})" in md
