@@ -31,7 +31,8 @@ from _report import verdict, write_section  # noqa: E402
 SEND_S = 16.0
 SENDER_HZ = 49.75
 GOAL_OVERHEAD_P99_MS = 5.0
-GOAL_E2E_MS = 40.0
+GOAL_E2E_MS = 40.0  # median (teleop issue)
+GOAL_E2E_P99_MS = 25.0  # with the tracker (runtime issue)
 GOAL_JITTER_P99_MS = 1.0
 STAGES = ("retarget", "send", "network", "receive", "buffer", "policy", "pd_target")
 CLI = [sys.executable, "-m", "omniclone.cli", "teleop"]
@@ -140,7 +141,7 @@ def main() -> None:
         verdicts.append(
             f"- {r['label']}: overhead p99 {pct(s['overhead'], 99):.2f} ms vs goal < {GOAL_OVERHEAD_P99_MS:g}: {verdict(pct(s['overhead'], 99), GOAL_OVERHEAD_P99_MS, higher_is_better=False)}; "
             f"end-to-end p50 {pct(s['end_to_end'], 50):.1f} ms (mean {s['end_to_end'].mean():.1f}) vs goal <= {GOAL_E2E_MS:g}: {verdict(pct(s['end_to_end'], 50), GOAL_E2E_MS, higher_is_better=False)}, "
-            f"p99 {pct(s['end_to_end'], 99):.1f} ms: {verdict(pct(s['end_to_end'], 99), GOAL_E2E_MS, higher_is_better=False)}; "
+            f"p99 {pct(s['end_to_end'], 99):.1f} ms vs goal <= {GOAL_E2E_P99_MS:g}: {verdict(pct(s['end_to_end'], 99), GOAL_E2E_P99_MS, higher_is_better=False)}; "
             f"period jitter p99 {pct(r['period_error'], 99):.3f} ms vs goal < {GOAL_JITTER_P99_MS:g}: {verdict(pct(r['period_error'], 99), GOAL_JITTER_P99_MS, higher_is_better=False)}"
         )
     body = "\n".join(

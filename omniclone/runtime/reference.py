@@ -33,32 +33,55 @@ def smoothstep(alpha: float) -> float:
     return a * a * (3.0 - 2.0 * a)
 
 
+_LERPED_FIELDS: tuple[str, ...] = ("root_pos", "joint_pos", "joint_vel", "root_lin_vel", "root_ang_vel", "head_pos", "hand_pos")
+
+
 def blend(a: ReferenceFrame, b: ReferenceFrame, alpha: float, kinematics: FrameKinematics | None = None) -> ReferenceFrame:
     """The reference `alpha` of the way from a to b (positions linear, orientation slerp); body poses by FK."""
+    return blend_window([a], [b], alpha, kinematics)[0]
+
+
+def blend_window(a: list[ReferenceFrame], b: list[ReferenceFrame], alpha: float,
+                 kinematics: FrameKinematics | None = None) -> list[ReferenceFrame]:
+    """Each b[k] blended from a[k] (a shorter `a` repeats its last frame) `alpha` of the way, as `blend`.
+
+    One vectorised pass over the window: a ramp re-blends the whole look-ahead every tick, inside the
+    loop's latency budget. A field missing on one side takes the other's; hands of another size take b's."""
     if alpha >= 1.0:
-        return b
+        return list(b)
+    src = [a[min(k, len(a) - 1)] for k in range(len(b))]
     if alpha <= 0.0:
-        return a
-
-    def lerp(x, y):
-        if x is None or y is None:
-            return y if x is None else x
-        return (1.0 - alpha) * x + alpha * y
-
-    out = ReferenceFrame(
-        time=b.time,
-        root_pos=lerp(a.root_pos, b.root_pos),
-        root_quat=rot.quat_slerp(a.root_quat, b.root_quat, alpha),
-        joint_pos=lerp(a.joint_pos, b.joint_pos),
-        joint_vel=lerp(a.joint_vel, b.joint_vel),
-        root_lin_vel=lerp(a.root_lin_vel, b.root_lin_vel),
-        root_ang_vel=lerp(a.root_ang_vel, b.root_ang_vel),
-        head_pos=lerp(a.head_pos, b.head_pos),
-        hand_pos=lerp(a.hand_pos, b.hand_pos) if np.shape(a.hand_pos) == np.shape(b.hand_pos) else b.hand_pos,
-    )
-    if kinematics is not None and (a.body_pos is not None or b.body_pos is not None):
-        kinematics.fill_bodies(out)
+        return src
+    fields: dict[str, list] = {}
+    for name in _LERPED_FIELDS:
+        xs, ys = [getattr(f, name) for f in src], [getattr(f, name) for f in b]
+        stacked = _stacked_pair(xs, ys)
+        if stacked is not None:
+            fields[name] = list((1.0 - alpha) * stacked[0] + alpha * stacked[1])
+        elif name == "hand_pos":
+            fields[name] = [(1.0 - alpha) * x + alpha * y if x is not None and y is not None and np.shape(x) == np.shape(y) else y
+                            for x, y in zip(xs, ys)]
+        else:
+            fields[name] = [y if x is None else x if y is None else (1.0 - alpha) * x + alpha * y for x, y in zip(xs, ys)]
+    quats = rot.quat_slerp(np.asarray([f.root_quat for f in src], dtype=np.float64), np.asarray([f.root_quat for f in b], dtype=np.float64), alpha)
+    out = []
+    for k, (x, y) in enumerate(zip(src, b)):
+        frame = ReferenceFrame(time=y.time, root_quat=quats[k], **{name: fields[name][k] for name in _LERPED_FIELDS})
+        if kinematics is not None and (x.body_pos is not None or y.body_pos is not None):
+            kinematics.fill_bodies(frame)
+        out.append(frame)
     return out
+
+
+def _stacked_pair(xs: list, ys: list) -> tuple[np.ndarray, np.ndarray] | None:
+    """Both lists as (n, ...) float arrays when every entry is present and all have one shape, else None."""
+    if any(x is None for x in xs) or any(y is None for y in ys):
+        return None
+    try:
+        x, y = np.asarray(xs, dtype=np.float64), np.asarray(ys, dtype=np.float64)
+    except ValueError:  # entries of different shapes
+        return None
+    return (x, y) if x.shape == y.shape else None
 
 
 def standing_frame(state: RobotState, time: float, kinematics: FrameKinematics | None = None) -> ReferenceFrame:

@@ -126,6 +126,7 @@ class SimBackend:
         self.camera: FrameTimeline | None = None if camera == "none" else FrameTimeline()
         self.hands = FirstOrderHands(hand_time_constant_s)
         self.sim: G1Sim | None = None
+        self._state_after_write: RobotState | None = None  # the sim's state after the last write, until it is read
         # held while the control loop steps or resets the sim, so other threads (a task's judge, a scripted operator
         # watching the cube) never read MuJoCo's data mid-step: its contact list is rebuilt inside every step
         self.step_lock = threading.Lock()
@@ -148,6 +149,7 @@ class SimBackend:
 
     def connect(self) -> None:
         self.sim = G1Sim(G1SimConfig(decimation=1, actuation=self.actuation, scene=self.scene))
+        self._state_after_write = None
         self.sim.reset(layout=self.layout)
         self._movable = np.asarray(task_geom_ids(self.sim.model), dtype=np.int64)
         self._next_capture = 0
@@ -182,7 +184,8 @@ class SimBackend:
     # -- the control loop's calls ----------------------------------------------------------------
 
     def read_state(self) -> RobotState:
-        return self.sim.state()
+        state, self._state_after_write = self._state_after_write, None
+        return state if state is not None else self.sim.state()
 
     def read_hands(self) -> np.ndarray:
         return self.sim.hand_closures() if self.sim.has_hands else self.hands.pos.copy()
@@ -200,6 +203,10 @@ class SimBackend:
         if not physical:
             self.hands.step(targets.hands, POLICY_DT)
         self._watch_for_falls()
+        # the sim stands still until the next write: its state is read now, after the PD targets were handed
+        # over, so the next tick's read (and its latency budget) is a hand-over, as on the robot's DDS state
+        with self.step_lock:
+            self._state_after_write = self.sim.state()
 
     def task_outcome(self) -> TaskOutcome | None:
         """The current episode scored by its task's success rule (None in the empty scene); safe from any thread."""
@@ -231,6 +238,7 @@ class SimBackend:
         with self.step_lock:
             self.sim.reset(frame, head=frame.head_pos if frame is not None else None, layout=self.layout)
             self.sim.data.time = t + POLICY_DT
+            self._state_after_write = None
         self.hands.pos = HAND_DEFAULT.copy() if frame is None or frame.hand_pos is None else np.asarray(frame.hand_pos, dtype=np.float64).copy()
         if self.camera is not None:
             if self.sim.time + 1e-9 < self._next_capture / self.camera_hz:  # the next capture is brought forward to now

@@ -18,7 +18,7 @@ from omniclone.embodiment.state import RobotState
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.runtime.engage import SAFE_HOLD, TRACKING, WAITING, Engagement
 from omniclone.runtime.frame_buffer import BufferTick
-from omniclone.runtime.reference import blend, smoothstep, standing_frame
+from omniclone.runtime.reference import blend_window, smoothstep, standing_frame
 
 __all__ = ["SAFE_HOLD", "TRACKING", "WAITING", "ModeChange", "ReferenceSupervisor", "SupervisorConfig"]
 
@@ -106,6 +106,4 @@ class ReferenceSupervisor:
         self.ramping = alpha is not None
         if alpha is None:
             return target
-        w = smoothstep(alpha)
-        src = self._ramp_from
-        return [blend(src[min(k, len(src) - 1)], t, w, self.kinematics) for k, t in enumerate(target)]
+        return blend_window(self._ramp_from, target, smoothstep(alpha), self.kinematics)

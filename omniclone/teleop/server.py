@@ -110,6 +110,7 @@ class TeleopReference(StreamReference):
                 rec["missed"] = tick.missed
             if self.stages is not None:
                 rec["us"] = {k: round(v / 1e3, 1) for k, v in self.stages.items()}
+            rec["loop_us"] = {k: round(v / 1e3, 1) for k, v in record.stages_ns.items()}  # the kernel's own stages of this tick
             out.write(rec)
         while self._changes < len(supervisor.changes):
             ch = supervisor.changes[self._changes]
