@@ -30,6 +30,7 @@ from omniclone.train.evaluate import build_policy_model  # noqa: E402
 GOAL_P99_MS = 1.0
 GOAL_ACT_P99_MS = 1.5  # the whole TrackerController.act (tracker issue)
 RUNS = 3000
+PACED_RUNS = 520  # 10 s of 50 Hz periods; the first 20 are left out
 
 
 def percentiles(fn, runs: int = RUNS) -> tuple[float, float]:
@@ -64,10 +65,27 @@ def main() -> None:
     controller = TrackerController(shipped)
     clip = _standing_clip()
     state = G1Sim(G1SimConfig(with_head=False)).reset(clip.frame(0))
-    window = [clip.frame(k, with_bodies=False) for k in range(controller.horizon + 1)]  # as a stream delivers frames: FK inside
-    controller.reset(state, window)
-    c50, c99 = percentiles(lambda: controller.act(state, window), runs=1000)
-    print(f"TrackerController.act (shipped student, FK of 9 frames + observation + policy): p50 {c50:.3f} ms  p99 {c99:.3f} ms")
+    # as a stream delivers frames: each call's window slides by one new frame (no link poses), whose FK runs inside
+    frames = [clip.frame(k % clip.num_frames, with_bodies=False) for k in range(1200 + controller.horizon + 1)]
+    controller.reset(state, frames[: controller.horizon + 1])
+    calls = iter(range(len(frames)))
+
+    def act_on_next_window() -> None:
+        i = next(calls)
+        controller.act(state, frames[i : i + controller.horizon + 1])
+
+    c50, c99 = percentiles(act_on_next_window, runs=1000)
+    print(f"TrackerController.act (shipped student, a window sliding by one new frame: its FK + observation + policy): p50 {c50:.3f} ms  p99 {c99:.3f} ms")
+    controller.reset(state, frames[: controller.horizon + 1])
+    calls = iter(range(len(frames)))
+    paced = []
+    for _ in range(PACED_RUNS):  # one call per 50 Hz period, the CPU idle between: caches cool as in a control loop
+        time.sleep(0.02)
+        t = time.perf_counter()
+        act_on_next_window()
+        paced.append(time.perf_counter() - t)
+    p50_paced, p99_paced = (float(np.percentile(paced[20:], q) * 1e3) for q in (50, 99))
+    print(f"TrackerController.act, one call per 20 ms: p50 {p50_paced:.3f} ms  p99 {p99_paced:.3f} ms")
     lines = [
         "| policy (batch 1, 1 thread) | parameters | ONNX file | p50 | p99 | goal p99 |",
         "|---|---|---|---|---|---|",
@@ -75,11 +93,13 @@ def main() -> None:
     for name, n, path, p50, p99 in rows:
         goal = f"<= {GOAL_P99_MS:g} ms: {verdict(p99, GOAL_P99_MS, higher_is_better=False)}" if "student" in name else "-"
         lines.append(f"| {name} | {n / 1e6:.2f} M | {path.stat().st_size / 1e6:.1f} MB | {p50:.3f} ms | {p99:.3f} ms | {goal} |")
-    lines.append(f"| `TrackerController.act`, shipped student (reference FK + observation + policy) | | | {c50:.3f} ms | {c99:.3f} ms | "
+    lines.append(f"| `TrackerController.act`, shipped student (window sliding by one new frame per call: its FK + observation + policy) | | | {c50:.3f} ms | {c99:.3f} ms | "
                  f"<= {GOAL_ACT_P99_MS:g} ms: {verdict(c99, GOAL_ACT_P99_MS, higher_is_better=False)} |")
+    lines.append(f"| the same, one call per 20 ms period (idle between, as in a 50 Hz loop) | | | {p50_paced:.3f} ms | {p99_paced:.3f} ms | "
+                 f"<= {GOAL_ACT_P99_MS:g} ms: {verdict(p99_paced, GOAL_ACT_P99_MS, higher_is_better=False)} |")
     body = "\n".join(lines) + (
         "\n\nonnxruntime CPU provider, `intra_op_num_threads=1`, sequential execution, OMP_NUM_THREADS=1; "
-        f"{RUNS} calls after 200 warm-up calls. The MLP variant (512-256-128, ELU) reads the same student observation. "
+        f"{RUNS} calls after 200 warm-up calls ({PACED_RUNS - 20} for the paced row: after a 20 ms idle period the caches are cold, which is what a control loop meets). The MLP variant (512-256-128, ELU) reads the same student observation. "
         "The float16 and int8 rows store the same (untrained) student's weights that way; `OnnxPolicy` folds them to float32 "
         "when it loads the file, so the same float32 graph runs. p99 moves with the load of this shared machine."
     )
