@@ -21,7 +21,7 @@ from omniclone.collect.command_buffer import CommandBuffer, HoldPolicy
 from omniclone.collect.layout import GROUPS, STATE_DIM, command_from_vector, state_vector
 from omniclone.controller.spec import make_controller
 from omniclone.runtime.safety import TargetLimits, Targets
-from omniclone.runtime.sim_backend import FALL_HEIGHT_M, FirstOrderHands
+from omniclone.runtime.sim_backend import FirstOrderHands
 from omniclone.embodiment.actuation import actuation_of
 from omniclone.embodiment.bodies import FEET
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, DEFAULT_ROOT_HEIGHT
@@ -125,7 +125,7 @@ def replay_episode(root: str | Path, episode: int, *, controller: str = "auto", 
     try:
         for k in range(len(actions)):
             replayed[k] = state_vector(state.joint_pos, hands.pos, state.root_quat, state.head_pos)
-            if fell_at is None and state.root_pos[2] < FALL_HEIGHT_M:
+            if fell_at is None and sim.fallen():
                 fell_at = k / fps
             commands.push(command_from_vector(actions[k]), state.time)
             cmd, ref = commands.reference_at(state.time, POLICY_DT, state)

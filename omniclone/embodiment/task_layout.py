@@ -63,6 +63,15 @@ class TaskLayout:
         return (self.shelf or self.table).top_centre[2]
 
 
+# Where the cube's centre starts (x, y ranges, m; the robot stands at the origin facing +x). On the low shelf
+# the cube stays at or left of the robot's middle: reaching that low to the right of it, the default tracker
+# stepped back out of its squat in 14-15 of 20 episodes (docs/tasks.md).
+OBJECT_XY_RANGES: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
+    "pick_place": ((0.34, 0.39), (-0.06, 0.0)),
+    "squat_pick_place": ((0.34, 0.39), (0.0, 0.04)),
+}
+
+
 def _table(task: str) -> Slab:
     if task == "pick_place":
         return Slab((0.50, 0.0, TABLE_TOP_Z), (0.20, 0.45))
@@ -82,12 +91,12 @@ def sample_layout(task: str, seed: int) -> TaskLayout:
     mass = float(rng.uniform(*OBJECT_MASS_RANGE))
     yaw = float(rng.uniform(-0.3, 0.3))
     table, shelf = _table(task), _shelf(task)
+    obj_x, obj_y = OBJECT_XY_RANGES[task]
+    obj_xy = (rng.uniform(*obj_x), rng.uniform(*obj_y))
     if task == "pick_place":
-        obj_xy = (rng.uniform(0.34, 0.39), rng.uniform(-0.06, 0.0))
         support_z = table.top_centre[2]
         target_y = (-0.22, -0.16)  # within the right hand's reach at table height
     else:
-        obj_xy = (rng.uniform(0.34, 0.39), rng.uniform(-0.06, 0.0))
         support_z = shelf.top_centre[2]
         target_y = (-0.22, -0.19)  # inside the right-front table's edge
     while True:

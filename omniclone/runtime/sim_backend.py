@@ -53,11 +53,10 @@ from omniclone.embodiment.task_layout import EMPTY_SCENE, TaskLayout, check_scen
 from omniclone.embodiment.task_scene import task_geom_ids
 from omniclone.embodiment.timing import CAMERA_HZ, POLICY_DT
 from omniclone.motion.frame import ReferenceFrame
-from omniclone.sim.g1sim import G1Sim, G1SimConfig
+from omniclone.sim.g1sim import FALL_HEIGHT_M, G1Sim, G1SimConfig
 from omniclone.sim.render_process import RenderProcess, scene_pose
 from omniclone.sim.task_success import TaskOutcome, task_outcome
 
-FALL_HEIGHT_M = 0.45  # pelvis below this: the simulated robot is on the floor (a fall, in stats and replays)
 
 CAMERA_MODES: tuple[str, ...] = ("render", "synthetic", "none")
 SIM_CLOCKS: tuple[str, ...] = ("wall", "lockstep")  # see OmniCloneG1Config.sim_clock
@@ -140,7 +139,7 @@ class SimBackend:
         self.render_pid: int | None = None  # the render worker process, while it runs
         self.frames = 0
         self.pelvis_height_min = float("inf")  # lowest pelvis height of the session (m)
-        self.fall_times: list[float] = []  # sim time of every drop below FALL_HEIGHT_M (re-armed once back up)
+        self.fall_times: list[float] = []  # sim time of every fall (`G1Sim.fallen`; re-armed once back up)
         self._down = False
         self.capture_times: list[float] = []  # robot-clock time of every capture, in order
         self.delivered: list[tuple[int, float]] = []  # (capture index, time) of every frame that reached `camera`
@@ -223,9 +222,11 @@ class SimBackend:
     def _watch_for_falls(self) -> None:
         z = float(self.sim.data.qpos[2])
         self.pelvis_height_min = min(self.pelvis_height_min, z)
-        if z < FALL_HEIGHT_M and not self._down:
+        if self._down:  # re-armed once the pelvis is back up
+            self._down = z < FALL_HEIGHT_M
+        elif self.sim.fallen():
             self.fall_times.append(self.sim.time)
-        self._down = z < FALL_HEIGHT_M
+            self._down = True
 
     def reset_pose(self, frame: ReferenceFrame | None = None, layout: TaskLayout | None = None) -> None:
         """Put the robot into `frame` (None: the default standing pose), at rest, one control period later; in a
@@ -256,7 +257,7 @@ class SimBackend:
             "camera_mean_render_ms": 1e3 * self.render_seconds / self.frames if self.frames else None,
             "camera_error": repr(self._camera_error) if self._camera_error else None,
             "pelvis_height_min_m": round(self.pelvis_height_min, 4) if self.pelvis_height_min != float("inf") else None,
-            "falls": len(self.fall_times),  # drops of the pelvis below FALL_HEIGHT_M
+            "falls": len(self.fall_times),  # G1Sim.fallen: pelvis low with a link other than the feet on the floor
             "fall_times_s": [round(t, 3) for t in self.fall_times],
         }
 

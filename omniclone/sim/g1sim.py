@@ -15,15 +15,18 @@ import numpy as np
 from omniclone import rotations as rot
 from omniclone.embodiment import head as H
 from omniclone.embodiment.actuation import MJLAB_ACTUATION, ActuationModel, configure_model
-from omniclone.embodiment.bodies import BODY_NAMES
+from omniclone.embodiment.bodies import BODY_NAMES, FEET
 from omniclone.embodiment.g1 import DEFAULT_JOINT_POS, DEFAULT_ROOT_HEIGHT, JOINT_NAMES, ROOT_JOINT_NAME
 from omniclone.embodiment.hand_model import HAND_ACTUATED_JOINTS
 from omniclone.embodiment.hands import HAND_DEFAULT, HAND_JOINT_NAMES, angle_to_closure, closure_to_angle
-from omniclone.embodiment.scene import IMU_ACC_SENSOR, IMU_GYRO_SENSOR, IMU_QUAT_SENSOR, SceneOptions, build_g1_model
+from omniclone.embodiment.scene import FLOOR_GEOM_NAME, IMU_ACC_SENSOR, IMU_GYRO_SENSOR, IMU_QUAT_SENSOR, SceneOptions, build_g1_model
 from omniclone.embodiment.state import RobotState
 from omniclone.embodiment.task_layout import EMPTY_SCENE, TaskLayout, sample_layout
 from omniclone.embodiment.task_scene import OBJECT_JOINT, apply_layout, task_of_model
 from omniclone.motion.frame import ReferenceFrame
+
+
+FALL_HEIGHT_M: float = 0.45  # a pelvis above this is up whatever touches the floor (standing pelvis 0.74-0.79 m)
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,8 @@ class G1Sim:
         self._joint_ctrl = np.array([m.actuator(n).id for n in JOINT_NAMES])
         self._body_ids = np.array([m.body(n).id for n in BODY_NAMES])
         self._root_body = int(self._body_ids[0])
+        self._floor_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM_NAME)
+        self._feet = frozenset(m.body(n).id for n in FEET)
         # Index ranges as slices where the model lays them out contiguously (much cheaper than fancy indexing).
         self._jq = _as_slice(self._joint_qpos)
         self._jv = _as_slice(self._joint_qvel)
@@ -225,6 +230,22 @@ class G1Sim:
             head_pos=d.qpos[self._head_qpos].copy() if self.has_head else None,
             **bodies,
         )
+
+    def fallen(self) -> bool:
+        """Whether the robot is down: its pelvis below FALL_HEIGHT_M with a link other than the feet on the floor
+        (after the last step). A squat, however deep, keeps only its soles there."""
+        d = self.data
+        if d.qpos[self._root_qpos + 2] >= FALL_HEIGHT_M or self._floor_geom < 0:
+            return False
+        m, floor = self.model, self._floor_geom
+        for c in d.contact[: d.ncon]:
+            other = c.geom2 if c.geom1 == floor else c.geom1 if c.geom2 == floor else -1
+            if other < 0:
+                continue
+            body = int(m.geom_bodyid[other])
+            if body not in self._feet and int(m.body_rootid[body]) == self._root_body:
+                return True
+        return False
 
     @property
     def pd_targets(self) -> np.ndarray:

@@ -30,6 +30,7 @@ class EpisodeFigures:
     ticks: int  # policy ticks the episode ran: the plan, every gate's wait and the settle
     waited: dict[str, int]  # frames the operator held at each gate
     plan_frames: int  # the plan's own length, without the waits
+    pelvis_min: float  # m, the lowest the robot's pelvis went (a squat's depth)
 
 
 def run_scripted_episode(layout: TaskLayout, controller, sim, operator: ScriptedOperator | None = None,
@@ -49,7 +50,7 @@ def run_scripted_episode(layout: TaskLayout, controller, sim, operator: Scripted
     start_z = sim.object_pose()[0][2]
     close_i = int(round(next(p.start for p in plan.phases if p.name == "close") * fps))
     settle = int(round(SETTLE_S * fps))
-    lift, grasp_error, fell, end_k, ticks = 0.0, float("nan"), False, None, 0
+    lift, grasp_error, fell, end_k, ticks, pelvis_min = 0.0, float("nan"), False, None, 0, float("inf")
     for k in range(operator.max_frames + settle):
         tracked = tracked_frame()
         action = controller.act(state, window())
@@ -63,10 +64,11 @@ def run_scripted_episode(layout: TaskLayout, controller, sim, operator: Scripted
             grasp_error = float(np.linalg.norm(plan.targets.hand_pos[close_i, RIGHT] - wrist))
         sent.append(operator.frame(k + 1))
         lift = max(lift, float(cube[2] - start_z))
-        fell |= bool(state.root_pos[2] < 0.45)
+        fell |= sim.fallen()
+        pelvis_min = min(pelvis_min, float(state.root_pos[2]))
         if end_k is None and operator.done:
             end_k = k + settle
         if end_k is not None and k >= end_k:
             break
     return EpisodeFigures(task_outcome(sim, layout), grasp_error, lift, fell, ticks, dict(operator.waited),
-                          operator.num_frames)
+                          operator.num_frames, pelvis_min)

@@ -36,6 +36,8 @@ PLACE_CLEARANCE: float = -0.004  # m: the cube is pressed this far into the tabl
 CLEARANCE_REACH: float = 0.03  # m ahead of its rest the wrist rises to before it reaches out over the furniture
 CLEARANCE_HEIGHT: float = 0.12  # m above the surface it works on, the wrist's height there
 REACH_LEAN: float = 0.3  # rad of torso pitch for a reach 0.25 m ahead of the wrist's rest (0.15: the far cubes out of reach)
+SQUAT_TORSO_PITCH: float = 0.35  # rad of torso pitch at the deepest squat (pelvis 0.36 m), in proportion to the depth
+SQUAT_PELVIS_PITCH: float = 0.5  # rad of pelvis pitch at the deepest squat
 TWIST_GAIN: float = 0.9  # rad of chest yaw per m the right wrist works left of its default position
 
 
@@ -87,7 +89,7 @@ PHASES: tuple[tuple[str, float], ...] = (
     ("retract", 0.9), ("withdraw", 1.0), ("unlevel", 0.6), ("home", 1.0), ("rest", 1.0),
 )
 HOLDING_PHASES: frozenset[str] = frozenset({"lift", "carry", "hover", "place", "settle_place"})
-SQUAT_EXTRA_S: dict[str, float] = {"pre_grasp": 1.2, "lift": 1.2}
+SQUAT_EXTRA_S: dict[str, float] = {"pre_grasp": 1.2, "lift": 3.6}  # a faster rise from the squat shook the cube loose
 
 
 def _timeline(squat: bool) -> tuple[Phase, ...]:
@@ -158,11 +160,11 @@ def plan_task(layout: TaskLayout, grasp: HandGrasp, home_wrists: np.ndarray, hom
     pelvis_z = z(t)
     depth = (STAND_PELVIS_Z - pelvis_z) / max(STAND_PELVIS_Z - 0.36, 1e-6)
     reach = np.clip((wrist[:, 0] - home[0]) / 0.25, 0.0, 1.0)  # lean into forward reaches
-    torso_pitch = REACH_LEAN * reach + 0.35 * depth
+    torso_pitch = REACH_LEAN * reach + SQUAT_TORSO_PITCH * depth
     twist = np.clip(TWIST_GAIN * (wrist[:, 1] - home[1]), -0.6, 0.6)  # turn the chest towards the hand's work
     foot_pos, foot_quat = planted_feet(T, np.zeros(2), 0.0, STANCE_WIDTH, 0.15 if squat else 0.0)
     root_pos = np.column_stack([np.zeros(T), np.zeros(T), pelvis_z])
-    root_quat = heading_quat(0.3 * twist, 0.5 * depth + 0.05 * reach)
+    root_quat = heading_quat(0.3 * twist, SQUAT_PELVIS_PITCH * depth + 0.05 * reach)
     torso_quat = heading_quat(twist, torso_pitch)
     targets = MotionTargets(
         fps, root_pos, root_quat, foot_pos, foot_quat, torso_quat=torso_quat, hand_pos=hand_pos,

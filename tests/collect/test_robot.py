@@ -147,7 +147,8 @@ def test_rendered_camera_comes_from_the_worker_process_and_a_failed_start_is_rep
 
 def test_sim_backend_stats_count_the_falls_of_the_pelvis():
     from omniclone.runtime.safety import Targets
-    from omniclone.runtime.sim_backend import FALL_HEIGHT_M, SimBackend
+    from omniclone.runtime.sim_backend import SimBackend
+    from omniclone.sim.g1sim import FALL_HEIGHT_M
     from omniclone.embodiment.hands import HAND_DEFAULT
 
     backend = SimBackend(camera="none")

@@ -180,9 +180,10 @@ def test_free_hands_reach_their_closures_and_the_default_pose_still_stands():
 # The low shelf is below the default -30 deg view: the squat task's operator looks down first.
 @pytest.mark.parametrize(("task", "head_pitch_deg"), [("pick_place", None), ("squat_pick_place", -60.0)])
 def test_head_camera_sees_the_table_and_the_cube(task, head_pitch_deg):
+    layout = sample_layout(task, 0)
     with G1Sim(G1SimConfig(scene=task)) as sim:
         head = None if head_pitch_deg is None else np.array([0.0, np.radians(head_pitch_deg)])
-        sim.reset(layout=sample_layout(task, 0), head=head)
+        sim.reset(layout=layout, head=head)
         image = sim.render()
     assert image.shape == (480, 640, 3)
     from PIL import Image
@@ -196,7 +197,8 @@ def test_head_camera_sees_the_table_and_the_cube(task, head_pitch_deg):
     assert table.sum() > 20000, table.sum()
     ys, xs = np.nonzero(cube)
     assert ys.mean() > 240  # below the image centre: the head looks down 30 deg at the support
-    assert xs.mean() > 320  # right of the centre: the cube starts on the robot's right (y < 0)
+    # the table's cube starts on the robot's right (y < 0): right of the image centre; the shelf's on its left (y > 0)
+    assert abs(layout.object_pos[1]) > 0.01 and (xs.mean() > 320) == (layout.object_pos[1] < 0), (xs.mean(), layout.object_pos)
 
 
 def test_the_default_tracker_stands_with_the_hands_on():

@@ -39,3 +39,20 @@ def test_the_verdict_matches_where_the_cube_came_to_rest(episodes):
         assert outcome.success == (outcome.object_in_zone and outcome.object_resting and outcome.released and outcome.robot_upright)
         assert outcome.success or outcome.failure  # a failed episode says why
     assert any(o.success for _, _, o in episodes)
+
+
+def test_the_squat_task_squats_below_the_fall_height_without_falling_and_carries_the_cube_up():
+    """The shelf task's squat takes the pelvis below FALL_HEIGHT_M with only the soles on the floor: not a fall."""
+    from omniclone.controller.spec import make_controller
+    from omniclone.embodiment.actuation import actuation_of
+    from omniclone.sim.g1sim import FALL_HEIGHT_M, G1Sim, G1SimConfig
+    from omniclone.tasks.episode import run_scripted_episode
+
+    _, controller = make_controller("default")
+    with G1Sim(G1SimConfig(scene="squat_pick_place", actuation=actuation_of(controller))) as sim:
+        runs = [run_scripted_episode(sample_layout("squat_pick_place", seed), controller, sim) for seed in (0, 2)]
+    # measured: the pelvis down to 0.41 m (plan 0.45), the cube up 44 cm from the 0.40 m shelf, set down in the zone
+    for figures in runs:
+        assert figures.pelvis_min < FALL_HEIGHT_M - 0.02 and not figures.fell and figures.outcome.robot_upright
+        assert figures.cube_lift > 0.3 and figures.wrist_error_at_grasp < 0.03
+    assert any(f.outcome.success for f in runs), [f.outcome.failure for f in runs]
