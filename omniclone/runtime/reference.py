@@ -36,16 +36,10 @@ def smoothstep(alpha: float) -> float:
 _LERPED_FIELDS: tuple[str, ...] = ("root_pos", "joint_pos", "joint_vel", "root_lin_vel", "root_ang_vel", "head_pos", "hand_pos")
 
 
-def blend(a: ReferenceFrame, b: ReferenceFrame, alpha: float, kinematics: FrameKinematics | None = None) -> ReferenceFrame:
-    """The reference `alpha` of the way from a to b (positions linear, orientation slerp); body poses by FK."""
-    return blend_window([a], [b], alpha, kinematics)[0]
-
-
 def blend_window(a: list[ReferenceFrame], b: list[ReferenceFrame], alpha: float,
                  kinematics: FrameKinematics | None = None) -> list[ReferenceFrame]:
-    """Each b[k] blended from a[k] (a shorter `a` repeats its last frame) `alpha` of the way, as `blend`.
-
-    One vectorised pass over the window: a ramp re-blends the whole look-ahead every tick, inside the
+    """Each b[k] blended from a[k] (a shorter `a` repeats its last frame) `alpha` of the way: positions linear, the
+    root orientation by slerp, body poses by FK. One vectorised pass over the window: a ramp re-blends the whole look-ahead every tick, inside the
     loop's latency budget. A field missing on one side takes the other's; hands of another size take b's."""
     if alpha >= 1.0:
         return list(b)

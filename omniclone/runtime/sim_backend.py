@@ -199,13 +199,12 @@ class SimBackend:
                 self.sim.step(targets.joints, targets.head, hands)
                 hands = None
                 self._maybe_capture()
+            self._watch_for_falls()
+            # the sim stands still until the next write: its state is read now, after the PD targets were handed
+            # over, so the next tick's read (and its latency budget) is a hand-over, as on the robot's DDS state
+            self._state_after_write = self.sim.state()
         if not physical:
             self.hands.step(targets.hands, POLICY_DT)
-        self._watch_for_falls()
-        # the sim stands still until the next write: its state is read now, after the PD targets were handed
-        # over, so the next tick's read (and its latency budget) is a hand-over, as on the robot's DDS state
-        with self.step_lock:
-            self._state_after_write = self.sim.state()
 
     def task_outcome(self) -> TaskOutcome | None:
         """The current episode scored by its task's success rule (None in the empty scene); safe from any thread."""

@@ -50,12 +50,11 @@ def run_scripted_episode(layout: TaskLayout, controller, sim, operator: Scripted
     start_z = sim.object_pose()[0][2]
     close_i = int(round(next(p.start for p in plan.phases if p.name == "close") * fps))
     settle = int(round(SETTLE_S * fps))
-    lift, grasp_error, fell, end_k, ticks, pelvis_min = 0.0, float("nan"), False, None, 0, float("inf")
+    lift, grasp_error, fell, end_k, pelvis_min = 0.0, float("nan"), False, None, float("inf")
     for k in range(operator.max_frames + settle):
         tracked = tracked_frame()
         action = controller.act(state, window())
         sim.step(action.joint_targets, action.head_targets, tracked.hand_pos)
-        ticks += 1
         state = sim.state()
         wrist = state.body_pos[HAND_INDICES[RIGHT]]
         cube = sim.object_pose()[0]
@@ -70,5 +69,5 @@ def run_scripted_episode(layout: TaskLayout, controller, sim, operator: Scripted
             end_k = k + settle
         if end_k is not None and k >= end_k:
             break
-    return EpisodeFigures(task_outcome(sim, layout), grasp_error, lift, fell, ticks, dict(operator.waited),
+    return EpisodeFigures(task_outcome(sim, layout), grasp_error, lift, fell, k + 1, dict(operator.waited),
                           operator.num_frames, pelvis_min)

@@ -6,7 +6,7 @@ import numpy as np
 
 from omniclone import rotations as rot
 from omniclone.embodiment.frame_kinematics import FrameKinematics
-from omniclone.runtime.reference import blend, blend_window
+from omniclone.runtime.reference import blend_window
 from tests.helpers import swaying_clip
 
 
@@ -36,7 +36,7 @@ def test_a_window_blend_is_the_midpoint_of_each_pair_with_fk_of_the_result():
     assert [f is hold for f in blend_window([hold], target, 0.0, kin)] == [True] * 4
 
 
-def test_a_window_with_missing_or_mismatched_fields_blends_each_frame_as_blend_does():
+def test_a_window_with_missing_or_mismatched_fields_blends_each_frame_as_it_would_alone():
     kin = FrameKinematics()
     clip = swaying_clip(seconds=1.0)
     a = [_frame(clip, k) for k in range(3)]
@@ -45,7 +45,7 @@ def test_a_window_with_missing_or_mismatched_fields_blends_each_frame_as_blend_d
     b[2] = replace(b[2], hand_pos=np.ones(6), head_pos=None)  # hands of another size: b's; no head on one side: the other's
     out = blend_window(a, b, 0.3, kin)
     for frame, x, y in zip(out, a, b):
-        one = blend(x, y, 0.3, kin)
+        one = blend_window([x], [y], 0.3, kin)[0]
         for name in ("root_pos", "root_quat", "joint_pos", "joint_vel", "head_pos", "hand_pos", "body_pos"):
             np.testing.assert_allclose(getattr(frame, name), getattr(one, name), atol=1e-12, err_msg=name)
     np.testing.assert_array_equal(out[1].hand_pos, b[1].hand_pos)
