@@ -200,6 +200,7 @@ def task_episode_render(task: str, seed: int, out_dir: Path, *, video_fps: float
         "ticks": figures.ticks,
         "plan_frames": figures.plan_frames,
         "operator_waited_frames": figures.waited,
+        "operator_regrasp_frames": figures.regrasp_frames,
         "success": bool(figures.outcome.success),
         "failure": figures.outcome.failure,
         "cube_lift_m": figures.cube_lift,

@@ -27,8 +27,10 @@ class EpisodeFigures:
     wrist_error_at_grasp: float  # m, planned vs measured right wrist when the hand starts to close
     cube_lift: float  # m, highest the cube rose above its start
     fell: bool
-    ticks: int  # policy ticks the episode ran: the plan, every gate's wait and the settle
+    ticks: int  # policy ticks the episode ran: the plan, every gate's wait, the re-grasps and the settle
     waited: dict[str, int]  # frames the operator held at each gate
+    regrasps: int  # grasps the operator tried again
+    regrasp_frames: int  # frames those tries added
     plan_frames: int  # the plan's own length, without the waits
     pelvis_min: float  # m, the lowest the robot's pelvis went (a squat's depth)
 
@@ -70,4 +72,5 @@ def run_scripted_episode(layout: TaskLayout, controller, sim, operator: Scripted
         if end_k is not None and k >= end_k:
             break
     return EpisodeFigures(task_outcome(sim, layout), grasp_error, lift, fell, k + 1, dict(operator.waited),
+                          operator.regrasps, operator.regrasp_frames,
                           operator.num_frames, pelvis_min)

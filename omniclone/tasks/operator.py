@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from omniclone import rotations as rot
+from omniclone.bench.motiongen.curves import min_jerk
 from omniclone.bench.motiongen.realise import Realiser, frame_tasks
 from omniclone.embodiment import head as H
 from omniclone.embodiment.bodies import BODY_INDEX, HANDS
@@ -34,6 +35,14 @@ SENT_MEMORY: int = 50  # frames of sent wrists kept for the feedback (a second a
 # wrist against the planned one (before the hand closes), "cube" the held cube's horizontal distance from its
 # planned place (before it is set down).
 GATES: dict[str, tuple[str, float, float]] = {"settle_grasp": ("wrist", 0.01, 1.5), "hover": ("cube", 0.01, 1.5)}
+# A grasp that did not take: when the lift ends with the cube still on its support (its height within
+# ON_SUPPORT_TOLERANCE of where it stood, where a held cube has risen with the hand, and within REGRASP_REACH of
+# that place), the operator does what a person at the controls does and tries again: it runs its plan backwards
+# to the start of the approach (the hand lowers, opens and backs off along the path it came), moves its grasp to
+# where the cube now is, and comes in again, at most MAX_REGRASPS times per episode.
+MAX_REGRASPS: int = 1
+ON_SUPPORT_TOLERANCE: float = 0.01  # m
+REGRASP_REACH: float = 0.10  # m, horizontal
 _RIGHT_WRIST = BODY_INDEX[HANDS[RIGHT]]
 
 
@@ -51,6 +60,10 @@ class ScriptedOperator:
         self.root_pos = offline.clip.root_pos
         self.offline_joints = offline.clip.joint_pos
         self.fps = plan.targets.fps
+        by_name = {p.name: p for p in plan.phases}
+        self._approach_start = int(round(by_name["approach"].start * self.fps))
+        self._lift_end = int(round(by_name["lift"].end * self.fps)) - 1
+        self._carry = (by_name["carry"].start, by_name["carry"].end)
         self.reset()
 
     @property
@@ -64,12 +77,24 @@ class ScriptedOperator:
 
     @property
     def max_frames(self) -> int:
-        """Frames the plan takes at most: its own length plus every gate's longest wait."""
-        return self.num_frames + sum(int(round(wait * self.fps)) for _, _, wait in GATES.values())
+        """Frames the plan takes at most: its own length, every gate's longest wait on every pass, and the re-grasps."""
+        waits = sum(int(round(wait * self.fps)) for _, _, wait in GATES.values())
+        return self.num_frames + waits * (1 + MAX_REGRASPS) + MAX_REGRASPS * 2 * (self._lift_end - self._approach_start)
+
+    @property
+    def regrasp_frames(self) -> int:
+        """Frames the re-grasps added to the episode: each rewinds to the approach and comes forward again."""
+        return self.regrasps * 2 * (self._lift_end - self._approach_start)
 
     def reset(self) -> None:
         self.index = 0  # the plan frame the newest sent frame realises (the plan's clock, held at a gate)
-        self.waited: dict[str, int] = {name: 0 for name in GATES}  # frames held at each gate
+        self.waited: dict[str, int] = {name: 0 for name in GATES}  # frames held at each gate, all passes
+        self._pass_waited: dict[str, int] = {name: 0 for name in GATES}  # this pass's (a re-grasp waits afresh)
+        self.regrasps = 0
+        self.rewinding = False  # the clock runs backwards to the approach's start
+        self.grasp_shift = np.zeros(3)  # world: where the cube moved to before a re-grasp, applied to the wrist until the carry
+        self._shift_goal = np.zeros(3)
+        self._cube: np.ndarray | None = None
         self._last_k = 0
         self._errors: dict[str, float] = {}  # the newest observation's "wrist" and "cube" errors against the plan
         self._gate_ends = {int(round(p.end * self.fps)) - 1: p.name for p in self.plan.phases if p.name in GATES}
@@ -94,14 +119,17 @@ class ScriptedOperator:
             return
         sent_pos, sent_quat, i = sent
         measured_wrist = np.asarray(measured_wrist, dtype=np.float64)
-        planned = self.plan.targets.hand_pos[i, RIGHT]
+        planned = self.plan.targets.hand_pos[i, RIGHT] + self._shift_weight(i) * self.grasp_shift
         self._errors["wrist"] = float(np.linalg.norm(planned - measured_wrist))
         error = sent_pos - measured_wrist
-        if object_pos is not None and self.plan.holding(i / self.fps):
-            cube_error = planned + self.plan.object_offset - np.asarray(object_pos, dtype=np.float64)
-            self._errors["cube"] = float(np.linalg.norm(cube_error[:2]))  # where it will be set down; its height in the hand may differ
-            error = error + self.plan.object_offset - (np.asarray(object_pos, dtype=np.float64) - measured_wrist)
+        if object_pos is not None:
+            cube = self._cube = np.asarray(object_pos, dtype=np.float64)
+            if self.plan.holding(i / self.fps) and not self.rewinding:
+                cube_error = planned + self.plan.object_offset - cube
+                self._errors["cube"] = float(np.linalg.norm(cube_error[:2]))  # where it will be set down; its height in the hand may differ
+                error = error + self.plan.object_offset - (cube - measured_wrist)
         step = min(self.gain / self.fps, 1.0)
+        self.grasp_shift += step * (self._shift_goal - self.grasp_shift)
         self.correction = np.clip(self.correction + step * (error - self.correction), -self.max_correction, self.max_correction)
         if measured_quat is not None:
             turn = rot.quat_to_axis_angle(rot.quat_mul(sent_quat, rot.quat_conj(np.asarray(measured_quat, dtype=np.float64))))
@@ -110,17 +138,48 @@ class ScriptedOperator:
             self.rotation_correction = c if angle <= MAX_ROTATION_CORRECTION else c * (MAX_ROTATION_CORRECTION / angle)
 
     def _advance(self, k: int) -> int:
-        """The plan frame for robot tick `k`: one further per new tick, except while a gate holds."""
+        """The plan frame for robot tick `k`: one further per new tick, except while a gate holds (and backwards
+        during a re-grasp's rewind)."""
         for _ in range(max(k - self._last_k, 0)):
+            if self.rewinding:
+                self.index -= 1
+                self.rewinding = self.index > self._approach_start
+                continue
             gate = self._gate_ends.get(self.index)
             if gate is not None:
                 what, tolerance, wait = GATES[gate]
-                if self._errors.get(what, np.inf) > tolerance and self.waited[gate] < int(round(wait * self.fps)):
+                if self._errors.get(what, np.inf) > tolerance and self._pass_waited[gate] < int(round(wait * self.fps)):
                     self.waited[gate] += 1
+                    self._pass_waited[gate] += 1
                     continue
+            if self.index == self._lift_end and self._grasp_failed():
+                self._begin_regrasp()
+                self.index -= 1
+                continue
             self.index = min(self.index + 1, self.num_frames - 1)
         self._last_k = max(self._last_k, k)
         return self.index
+
+    def _grasp_failed(self) -> bool:
+        """At the end of the lift: the cube stayed on its support, within reach of a second try (and one is left)."""
+        if self._cube is None or self.regrasps >= MAX_REGRASPS:
+            return False
+        start = np.asarray(self.plan.layout.object_pos, dtype=np.float64)
+        moved = float(np.linalg.norm(self._cube[:2] - start[:2]))
+        return abs(self._cube[2] - start[2]) < ON_SUPPORT_TOLERANCE and moved < REGRASP_REACH
+
+    def _begin_regrasp(self) -> None:
+        """Rewind to the approach, with the grasp moved (horizontally) to the cube's new place and the gates re-armed."""
+        self.regrasps += 1
+        self.rewinding = True
+        self._pass_waited = {name: 0 for name in GATES}
+        shift = self._cube - np.asarray(self.plan.layout.object_pos, dtype=np.float64)
+        self._shift_goal = np.array([shift[0], shift[1], 0.0])
+
+    def _shift_weight(self, i: int) -> float:
+        """How much of the re-grasp's shift the wrist target of plan frame i carries: all of it up to the carry, none after."""
+        t0, t1 = self._carry
+        return float(1.0 - min_jerk(np.array([(i / self.fps - t0) / (t1 - t0)]))[0])
 
     def frame(self, k: int) -> ReferenceFrame:
         """Reference frame for robot tick `k` (time k / fps): the plan's frame at the operator's clock (`index`),
@@ -128,7 +187,7 @@ class ScriptedOperator:
         tg = self.plan.targets
         i = self._advance(k)
         hands = tg.hand_pos[i].copy()
-        hands[RIGHT] += self.correction
+        hands[RIGHT] += self.correction + self._shift_weight(i) * self.grasp_shift
         quats = None
         if tg.hand_quat is not None:
             quats = tg.hand_quat[i].copy()

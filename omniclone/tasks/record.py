@@ -194,6 +194,8 @@ def record_task(settings: RecordSettings, progress: Callable[[int, int, dict], N
             dataset.save_episode()
             fields = dict(robot.task_outcomes[-1])
             fields["operator_waited_frames"] = dict(stream.operator.waited)  # held at its gates (tasks.operator.GATES)
+            fields["operator_regrasps"] = stream.operator.regrasps  # grasps tried again (tasks.operator.MAX_REGRASPS)
+            fields["operator_regrasp_frames"] = stream.operator.regrasp_frames
             episodes.append(fields)
             if progress:
                 progress(e + 1, settings.episodes, fields)

@@ -51,7 +51,7 @@ def test_dataset_holds_the_scripted_task_episode_with_its_verdict_and_the_report
     # lock-step: every tick of the layout's plan, the operator's waits at its gates and the settling time is a row
     layout = sample_layout("pick_place", 0)
     planned = int(round((plan_task(layout, right_hand_grasp(layout.object_edge), *home_wrists()).duration + SETTLE_S) * 50))
-    planned += sum(rec["per_episode"][0]["operator_waited_frames"].values())
+    planned += sum(rec["per_episode"][0]["operator_waited_frames"].values()) + rec["per_episode"][0]["operator_regrasp_frames"]
     assert planned <= ds.num_frames <= planned + 3 and ds.num_frames == rec["frames"] == sum(rec["episode_frames"])
     assert {"observation.images.head", "observation.state", "action"} <= set(ds.features)
     assert tuple(ds[0]["observation.images.head"].shape) == (3, 480, 640)
@@ -135,7 +135,7 @@ def test_report_has_the_task_sr_table_and_its_videos(demo):
     third = media["third_person"]
     # its length is its own: the plan plus the gates' waits, which differ from the recorded episode's (measured: 894 and 974 ticks)
     assert third["seed"] == 0 and not third["fell"] and third["frames"] == (third["ticks"] + 1) // 2
-    assert third["ticks"] >= third["plan_frames"] + sum(third["operator_waited_frames"].values())
+    assert third["ticks"] >= third["plan_frames"] + sum(third["operator_waited_frames"].values()) + third["operator_regrasp_frames"]
     assert third["plan_frames"] > 0.6 * rec["episode_frames"][0]
     assert (third["failure"] == "") == third["success"]
     for name in ("task_head_camera.mp4", "task_episode.mp4"):

@@ -112,3 +112,42 @@ def test_the_operator_waits_at_its_gates_until_the_robot_is_there_and_no_longer_
     assert op.waited["hover"] == int(round(GATES["hover"][2] * fps)) and op.waited["settle_grasp"] == 0
     op, _ = _run_clock(plan, planned_wrist, lambda i: planned_cube(i) + [0.0, 0.005, 0.01])
     assert op.waited["hover"] == 0
+
+
+def test_a_grasp_that_did_not_take_is_tried_again_from_where_the_cube_now_is(pick_plan):
+    plan, fps = pick_plan, pick_plan.targets.fps
+    phases = {p.name: p for p in plan.phases}
+    approach_start = int(round(phases["approach"].start * fps))
+    lift_end = int(round(phases["lift"].end * fps)) - 1
+    moved = np.asarray(plan.layout.object_pos) + [0.02, -0.01, 0.0]  # the first try pushed the cube 2.2 cm and left it there
+    op = ScriptedOperator(plan)
+    op.frame(0)
+    indices, grasped = [], False
+    for k in range(op.max_frames + 5):
+        i = op.index
+        wrist = plan.targets.hand_pos[i, RIGHT] + op._shift_weight(i) * op.grasp_shift
+        grasped |= op.regrasps == 1 and not op.rewinding and i >= int(round(phases["close"].end * fps))
+        cube = wrist + plan.object_offset if grasped else moved  # the second try holds it
+        op.observe(k, wrist, None, cube)
+        op.frame(k + 1)
+        indices.append(op.index)
+    indices = np.array(indices)
+    assert op.done and op.regrasps == 1
+    first_end = int(np.argmax(indices == lift_end))
+    back = int(np.argmax(indices[first_end:] == approach_start)) + first_end
+    # The clock ran forward to the lift's end, straight back to the approach's start, then forward to the plan's end.
+    assert np.all(np.diff(indices[:first_end + 1]) >= 0) and np.all(np.diff(indices[first_end:back + 1]) == -1)
+    assert np.all(np.diff(indices[back:]) >= 0) and indices[-1] == op.num_frames - 1
+    assert back - first_end == lift_end - approach_start
+    # The second approach aims at where the cube is now (horizontally), and the shift is gone once the cube is carried.
+    np.testing.assert_allclose(op.grasp_shift, [0.02, -0.01, 0.0], atol=1e-4)
+    assert op._shift_weight(lift_end) == 1.0 and op._shift_weight(int(round(phases["carry"].end * fps))) == 0.0
+    # A cube that fell off the table (or that the hand holds) is not tried again.
+    for cube_at in (lambda i: np.asarray(plan.layout.object_pos) - [0, 0, 0.5], lambda i: plan.targets.hand_pos[i, RIGHT] + plan.object_offset):
+        op = ScriptedOperator(plan)
+        op.frame(0)
+        for k in range(op.max_frames):
+            i = op.index
+            op.observe(k, plan.targets.hand_pos[i, RIGHT], None, cube_at(i))
+            op.frame(k + 1)
+        assert op.regrasps == 0 and op.done
