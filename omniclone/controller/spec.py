@@ -4,7 +4,7 @@
     hold                        PD to the default pose (what doing nothing scores)
     replay                      the reference's joint angles as PD targets (no balance)
     tracker:FILE.onnx           an exported OmniClone tracker (teacher or student); a bare FILE.onnx too
-    twist2:FILE.onnx[?OPTIONS]  TWIST2's general motion tracker; options drift=GAIN (1/s), lookahead=K
+    twist2:FILE.onnx[?OPTIONS]  TWIST2's general motion tracker; options drift=GAIN (1/s), lookahead=K, speed=S
     holosoma:FILE.onnx          holosoma's whole-body tracker (it plays the motion embedded in its graph)
     module:package.module:Class any class implementing `Controller` (options become keyword arguments);
                                 a bare package.module:Class too
@@ -31,7 +31,7 @@ from omniclone.controller.base import Controller
 
 KINDS: tuple[str, ...] = ("default", "hold", "replay", "tracker", "twist2", "holosoma", "module")
 NEEDS_FILE = frozenset({"tracker", "twist2", "holosoma"})
-OPTIONS: dict[str, frozenset[str] | None] = {"twist2": frozenset({"drift", "lookahead"}), "module": None}  # None: any
+OPTIONS: dict[str, frozenset[str] | None] = {"twist2": frozenset({"drift", "lookahead", "speed"}), "module": None}  # None: any
 GRAMMAR = "default, hold, replay, tracker:FILE.onnx, twist2:FILE.onnx[?drift=G], holosoma:FILE.onnx, module:package.module:Class"
 DEFAULT_CONTROLLER: str = "default"
 ALIASES: dict[str, str] = {"auto": "default", "tracker": "default", "joint_replay": "replay"}  # older names every command takes
@@ -127,7 +127,8 @@ def build_controller(spec: ControllerSpec | str, options: dict | None = None) ->
     if spec.kind == "twist2":
         from omniclone.controller.twist2 import Twist2Controller
 
-        return Twist2Controller(spec.path, lookahead=int(opts.get("lookahead", 1)), drift_correction=float(opts.get("drift", 0.0)))
+        return Twist2Controller(spec.path, lookahead=int(opts.get("lookahead", 1)), drift_correction=float(opts.get("drift", 0.0)),
+                                speed=float(opts.get("speed", 1.0)))
     if spec.kind == "holosoma":
         raise ControllerSpecError(f"policy spec {spec.text!r}: holosoma plays the motion embedded in its graph, so it cannot follow a live "
                                   "reference; it runs in OmniBench (`omniclone bench run --policy holosoma:FILE`)")

@@ -16,6 +16,10 @@ only as velocities, so it drifts from where the reference is. With a gain it is 
 reference root velocity plus gain x the horizontal offset from the robot to the reference root,
 in the robot's heading frame, and the yaw rate plus gain x the heading error: it steers back onto
 the reference's path. The distilled student learns that behaviour from its drift token.
+
+`speed` (1 = off) is another: the reference's root velocity is shown scaled by it, a feed-forward
+against TWIST2's lag behind fast walks (it walks slower than it is told). Measured on OmniBench seed 2
+(validation) with drift correction 3/s: 187 of 360 clips at speed 1, 196 at 1.3 (walks 17 -> 23 of 60).
 """
 
 from __future__ import annotations
@@ -98,6 +102,16 @@ def drift_corrected_mimic(mimic: np.ndarray, ref_root_pos, ref_root_quat, ref_ro
     return out
 
 
+def reference_mimic(ref_root_pos, ref_root_quat, ref_root_lin_vel, ref_root_ang_vel, ref_joint_pos, robot_root_pos, robot_root_quat,
+                    drift: float = 0.0, speed: float = 1.0) -> np.ndarray:
+    """(B, 35) what TWIST2 is shown of the reference: its velocity scaled by `speed`, drift-corrected when `drift` > 0."""
+    lin = np.asarray(ref_root_lin_vel, dtype=np.float64) * speed
+    mimic = mimic_observation(ref_root_pos, ref_root_quat, lin, ref_root_ang_vel, ref_joint_pos)
+    if drift > 0:
+        mimic = drift_corrected_mimic(mimic, ref_root_pos, ref_root_quat, lin, robot_root_pos, robot_root_quat, drift)
+    return mimic
+
+
 def proprio_observation(root_quat, root_ang_vel_b, joint_pos, joint_vel, last_action) -> np.ndarray:
     """(B, 92): TWIST2's proprioception from robot states (body-frame angular velocity, SDK-order joints)."""
     q = rot.quat_normalize(np.asarray(root_quat, dtype=np.float64))
@@ -159,18 +173,21 @@ class Twist2Controller:
     """TWIST2 in our 50 Hz loops (`Controller`), in its own actuation model.
 
     `lookahead` picks which reference frame it is shown: 1 (default) = the frame the robot should
-    reach at the end of this 20 ms step, 0 = the frame of now. `drift_correction` (1/s, 0 = off):
-    see the module doc.
+    reach at the end of this 20 ms step, 0 = the frame of now. `drift_correction` (1/s, 0 = off) and
+    `speed` (1 = off): see the module doc.
     """
 
     horizon = 1
     actuation = TWIST2_ACTUATION
 
-    def __init__(self, path: str | Path, lookahead: int = 1, drift_correction: float = 0.0) -> None:
+    def __init__(self, path: str | Path, lookahead: int = 1, drift_correction: float = 0.0, speed: float = 1.0) -> None:
+        if speed <= 0:
+            raise ValueError(f"twist2 controller: speed must be > 0, got {speed}")
         self.policy = Twist2Policy(path)
         self.path = self.policy.path
         self.lookahead = int(lookahead)
         self.drift_correction = float(drift_correction)
+        self.speed = float(speed)
         self.default = TWIST2_DEFAULT_JOINT_POS
 
     def reset(self, state: RobotState, reference: list[ReferenceFrame]) -> None:
@@ -178,10 +195,7 @@ class Twist2Controller:
 
     def observation(self, state: RobotState, reference: list[ReferenceFrame]) -> np.ndarray:
         frame = reference[min(self.lookahead, len(reference) - 1)]
-        pos, quat, lin, ang, joints = _frame_arrays(frame)
-        mimic = mimic_observation(pos, quat, lin, ang, joints)
-        if self.drift_correction > 0:
-            mimic = drift_corrected_mimic(mimic, pos, quat, lin, state.root_pos[None], state.root_quat[None], self.drift_correction)
+        mimic = reference_mimic(*_frame_arrays(frame), state.root_pos[None], state.root_quat[None], self.drift_correction, self.speed)
         gyro_b = rot.quat_apply_inverse(rot.quat_normalize(state.root_quat), state.root_ang_vel)[None]
         return self.policy.observation(mimic, state.root_quat[None], gyro_b, state.joint_pos[None], state.joint_vel[None])[0]
 

@@ -2,7 +2,7 @@
 
 A teacher labels every state the envs visit with the raw action it would take there, in its own
 actuation model (the envs run in it, and the student inherits it). Specs:
-    twist2:FILE.onnx[?drift=GAIN&lookahead=K]   TWIST2 (drift: OmniClone's drift correction, 1/s)
+    twist2:FILE.onnx[?drift=GAIN&lookahead=K&speed=S]   TWIST2 (drift: OmniClone's drift correction, 1/s; speed: its velocity feed-forward)
     tracker:FILE.onnx | FILE.pt                  an OmniClone teacher or student (a .pt is exported first)
 """
 
@@ -33,27 +33,27 @@ class BatchedTeacher(Protocol):
 class Twist2Teacher:
     """TWIST2 on the env batch, shown the reference `lookahead` steps ahead, optionally drift-corrected."""
 
-    def __init__(self, path: str | Path, batch: int, drift: float = 0.0, lookahead: int = 1) -> None:
+    def __init__(self, path: str | Path, batch: int, drift: float = 0.0, lookahead: int = 1, speed: float = 1.0) -> None:
         from omniclone.controller.twist2 import TWIST2_ACTUATION, Twist2Policy
 
         self.policy = Twist2Policy(path, batch=batch, threads=1)
         self.actuation = TWIST2_ACTUATION
         self.drift = float(drift)
         self.lookahead = int(lookahead)
-        self.description = f"twist2 ({Path(path).name}, drift correction {self.drift:g}/s, lookahead {self.lookahead})"
+        self.speed = float(speed)
+        self.description = f"twist2 ({Path(path).name}, drift correction {self.drift:g}/s, lookahead {self.lookahead}" + (
+            f", speed x{self.speed:g})" if self.speed != 1.0 else ")")
 
     def reset(self, envs: np.ndarray) -> None:
         self.policy.reset(envs)
 
     def act(self, env: MujocoTrackingEnv) -> np.ndarray:
-        from omniclone.controller.twist2 import drift_corrected_mimic, mimic_observation
+        from omniclone.controller.twist2 import reference_mimic
 
         lib, g = env.lib, env.frame_indices(self.lookahead)
-        pos, quat, lin = lib.root_pos[g], lib.root_quat[g], lib.root_lin_vel[g]
-        mimic = mimic_observation(pos, quat, lin, lib.root_ang_vel[g], lib.joint_pos[g])
         robot = env.robot_inputs()
-        if self.drift > 0:
-            mimic = drift_corrected_mimic(mimic, pos, quat, lin, robot.root_pos, robot.root_quat, self.drift)
+        mimic = reference_mimic(lib.root_pos[g], lib.root_quat[g], lib.root_lin_vel[g], lib.root_ang_vel[g], lib.joint_pos[g],
+                                robot.root_pos, robot.root_quat, self.drift, self.speed)
         obs = self.policy.observation(mimic, robot.root_quat, env.root_ang_vel_body(), robot.joint_pos, robot.joint_vel)
         return self.policy.act(obs)
 
@@ -105,7 +105,8 @@ def build_teacher(spec: str, batch: int, work_dir: Path) -> BatchedTeacher:
     """A batched teacher from its spec (a .pt tracker checkpoint is exported to ONNX under work_dir first)."""
     kind, path, options = parse_teacher_spec(spec)
     if kind == "twist2":
-        return Twist2Teacher(path, batch, drift=float(options.get("drift", 0.0)), lookahead=int(options.get("lookahead", 1)))
+        return Twist2Teacher(path, batch, drift=float(options.get("drift", 0.0)), lookahead=int(options.get("lookahead", 1)),
+                             speed=float(options.get("speed", 1.0)))
     if path.suffix == ".pt":
         from omniclone.train.evaluate import export_checkpoint_onnx
 

@@ -48,7 +48,10 @@ def test_built_controllers_carry_their_actuation(shared_data):
     if not twist2.is_file():
         pytest.skip("TWIST2 is not in ../shared/data/baselines")
     c = build_controller(f"twist2:{twist2}?drift=3")
-    assert c.drift_correction == 3.0 and c.actuation.name == "twist2"
+    assert c.drift_correction == 3.0 and c.speed == 1.0 and c.actuation.name == "twist2"
+    assert build_controller(f"twist2:{twist2}?drift=3&speed=1.3").speed == 1.3
+    with pytest.raises(ValueError, match="speed must be > 0"):
+        build_controller(f"twist2:{twist2}?speed=0")
     np.testing.assert_array_equal(c.actuation.kp[:6], [100, 100, 100, 150, 40, 40])
     assert actuation_of(build_controller("default")).name in ("mjlab", "twist2")
 

@@ -162,6 +162,21 @@ def test_drift_correction_steers_back_to_the_reference():
     assert out[0, 5] < 0  # and it turns back towards the reference heading
 
 
+def test_the_speed_feed_forward_scales_the_velocity_twist2_is_shown():
+    from omniclone.controller.twist2 import reference_mimic
+
+    yaw90 = np.array([[np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)]])
+    ref = (np.array([[0.2, 0.0, 0.79]]), yaw90, np.array([[0.0, 1.2, 0.0]]), np.zeros((1, 3)), np.zeros((1, 29)))
+    robot = (np.array([[0.0, 0.0, 0.79]]), yaw90)
+    plain, fast = reference_mimic(*ref, *robot), reference_mimic(*ref, *robot, speed=1.3)
+    np.testing.assert_allclose(plain[0, :2], [1.2, 0.0], atol=1e-12)  # 1.2 m/s along the reference's heading (+y)
+    np.testing.assert_allclose(fast[0, :2], [1.56, 0.0], atol=1e-12)
+    np.testing.assert_array_equal(fast[0, 2:], plain[0, 2:])
+    # With drift correction the scaled velocity is what the correction adds to: 0.2 m to the robot's right at 3/s
+    corrected = reference_mimic(*ref, *robot, drift=3.0, speed=1.3)
+    np.testing.assert_allclose(corrected[0, :2], [1.56, -0.6], atol=1e-12)
+
+
 def test_drift_token_is_the_reference_root_seen_from_the_robot():
     from omniclone.controller.observations import RobotInputs, ReferenceWindow, drift_token
 
@@ -184,6 +199,7 @@ def test_teacher_specs_are_checked(tmp_path):
     f = tmp_path / "t.onnx"
     f.write_bytes(b"")
     assert parse_teacher_spec(f"twist2:{f}?drift=3") == ("twist2", f, {"drift": 3})
+    assert parse_teacher_spec(f"twist2:{f}?drift=3&speed=1.3") == ("twist2", f, {"drift": 3, "speed": 1.3})
     assert parse_teacher_spec(str(f)) == ("tracker", f, {})
     with pytest.raises(ValueError, match="unknown option"):
         parse_teacher_spec(f"twist2:{f}?gain=3")
