@@ -23,7 +23,10 @@ Lock-step (`lockstep=True`, the sim back-end's `--robot.sim_clock=lockstep`): no
 The loop runs a tick whenever fewer than `LOCKSTEP_AHEAD` samples wait for the caller, and waits
 otherwise, so simulated time advances exactly one tick per sample taken and no sample is ever
 dropped or skipped, whatever the CPU load: a dataset gets one row per tick of its episode. The few
-ticks of look-ahead let the head camera capture the frame after each sample's instant.
+ticks of look-ahead let the head camera capture the frame after each sample's instant. A loop that follows
+a live stream in lock-step (`FollowedReference` over `StreamReference`) also waits, up to
+`LOCKSTEP_FRAME_WAIT_S`, for the stream's next frame before each tick: simulated time then moves with the
+stream's frames, not with the wall clock, and a starved sender costs wall time instead of held frames.
 
 Episode reset (`request_reset`): between two ticks the back-end is put into a new pose (the sim
 back-end's `reset_pose`), the queued samples are discarded and the controller restarts, so the
@@ -57,6 +60,7 @@ logger = logging.getLogger(__name__)
 
 DEFAULT_MAX_SLEW: float = 0.01  # hardware: at most 1 % longer ticks while a caller catches up
 LOCKSTEP_AHEAD: int = 3  # lock-step: ticks the loop may run ahead of the caller (covers one 30 Hz camera period)
+LOCKSTEP_FRAME_WAIT_S: float = 0.25  # lock-step, following a stream: longest a tick waits for the stream's next frame
 MAX_CONSECUTIVE_ERRORS: int = 5
 
 
@@ -180,6 +184,10 @@ class CommandReference:
         restart, self._restart = self._restart, False
         return restart
 
+    def wait_for_frame(self, timeout_s: float) -> bool:
+        """Lock-step: commands come with the caller's samples, so a tick never waits for them."""
+        return True
+
     def request_restart(self) -> None:
         self._restart = True
 
@@ -216,6 +224,11 @@ class FollowedReference:
     def restart_controller(self) -> bool:
         restart, self._restart = self._restart, False
         return self.inner.restart_controller() or restart
+
+    def wait_for_frame(self, timeout_s: float) -> bool:
+        """Lock-step: wait for the stream's next frame where the provider streams (`StreamReference`); a clip is always ready."""
+        wait = getattr(self.inner, "wait_for_frame", None)
+        return True if wait is None else wait(timeout_s)
 
     def request_restart(self) -> None:
         self._restart = True
@@ -344,7 +357,10 @@ class ControlLoop:
         return self.max_slew * min(1.0, max(0, extra) / 8)
 
     def _room(self) -> bool:
-        return self.samples.wait_for_room(LOCKSTEP_AHEAD, lambda: self._stop.is_set() or self._reset_request is not None)
+        if not self.samples.wait_for_room(LOCKSTEP_AHEAD, lambda: self._stop.is_set() or self._reset_request is not None):
+            return False
+        self.reference.wait_for_frame(LOCKSTEP_FRAME_WAIT_S)
+        return True
 
     def _run(self) -> None:
         self.priority_set = raise_thread_priority(self.priority, "control")

@@ -83,6 +83,7 @@ class FrameBuffer:
         self.counters = BufferCounters()
         self._queue: deque[BufferedFrame] = deque()
         self._lock = threading.Lock()
+        self._pushed = threading.Condition(self._lock)  # notified with every push (a lock-step loop waits on it)
         self.current: BufferedFrame | None = None
 
     def push(self, sequence: int, session: int, frame: ReferenceFrame, capture_local_ns: int, stamps: FrameStamps) -> BufferedFrame:
@@ -94,7 +95,13 @@ class FrameBuffer:
             if len(self._queue) > self.capacity:
                 self._queue.popleft()
                 self.counters.overflow += 1
+            self._pushed.notify_all()
         return item
+
+    def wait_for_push(self, seen: int, timeout_s: float) -> bool:
+        """Block until more than `seen` frames were ever pushed (True), or `timeout_s` passes (False)."""
+        with self._pushed:
+            return self._pushed.wait_for(lambda: self.counters.pushed > seen, timeout_s)
 
     def __len__(self) -> int:
         return len(self._queue)

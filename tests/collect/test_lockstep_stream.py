@@ -1,0 +1,71 @@
+"""Lock-step following a live stream: each tick waits for the stream's next frame, so a sender slower than the
+loop (a starved operator) costs wall time, never held frames (real sockets, the simulated G1)."""
+
+from __future__ import annotations
+
+import random
+import threading
+import time
+
+from omniclone.collect.command_buffer import CommandBuffer
+from omniclone.collect.control_loop import ControlLoop, SampleQueue
+from omniclone.controller.base import JointReplayController
+from omniclone.runtime.safety import TargetLimits
+from omniclone.runtime.sim_backend import SimBackend
+from omniclone.teleop.sender import Sender
+from omniclone.teleop.udp_frame_source import UdpFrameSource
+from tests.helpers import swaying_clip
+
+FRAMES = 60
+
+
+def test_a_lockstep_loop_waits_for_each_frame_of_a_slow_sender():
+    source = UdpFrameSource(("127.0.0.1", 0), key=None, buffer=1, stale_timeout_s=5.0)
+    address = source.open()
+    backend = SimBackend(camera="none")
+    backend.connect()
+    samples = SampleQueue(lockstep=True)
+    loop = ControlLoop(backend, JointReplayController(), CommandBuffer(), TargetLimits(), samples, lockstep=True,
+                       follow=source.follow(ramp_s=0.0))
+    clip = swaying_clip(seconds=FRAMES / 50 + 1)
+    sender = Sender(address)
+    rng = random.Random(0)
+    stop = threading.Event()
+
+    def operator():  # like the scripted operator: one frame per robot tick seen, each after a 0-30 ms stall
+        last = None
+        sent = 0
+        while not stop.is_set() and sent < FRAMES:
+            state = loop.latest_state
+            if state is not None and state is not last:
+                last = state
+                time.sleep(rng.uniform(0.0, 0.03))
+                now = time.monotonic_ns()
+                sender.send(clip.frame(sent + 1), now, now)
+                sent += 1
+            time.sleep(0.001)
+
+    now = time.monotonic_ns()
+    sender.send(clip.frame(0), now, now)
+    try:
+        loop.start()
+        thread = threading.Thread(target=operator, daemon=True)
+        thread.start()
+        tracked = []
+        while len(tracked) < FRAMES:
+            sample = samples.next(timeout=5.0, complete_until=lambda: None)
+            assert sample is not None, "the lock-step loop stalled"
+            tracked.append(sample.command.joint_pos)
+        stop.set()
+        thread.join(timeout=2.0)
+    finally:
+        loop.stop()
+        source.stop()
+        backend.disconnect()
+        sender.close()
+    counters = source.buffer.counters
+    # Every tick after the first released the frame the operator sent in answer to the tick before: none was held
+    # or skipped, although the sender took up to 30 ms per frame against the loop's free-running lock-step ticks.
+    assert counters.skipped == 0
+    assert counters.held <= 1, counters  # at most the first tick, before the operator thread saw a state
+    assert counters.released >= FRAMES
