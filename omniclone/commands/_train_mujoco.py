@@ -135,7 +135,7 @@ def run_mujoco(args, training: dict) -> int:
     settings = _settings(DistillConfig, training, f"{recipe}: training", {"motion", "teacher", "run_dir"}, args)
     teacher = args.teacher or training.get("teacher")
     if not teacher:
-        raise CommandError("--backend mujoco needs a teacher: --teacher twist2:FILE.onnx[?drift=GAIN] or tracker:FILE, or training.teacher in the recipe")
+        raise CommandError("--backend mujoco needs a teacher: --teacher twist2:FILE.onnx[?drift=GAIN&speed=S] or tracker:FILE, or training.teacher in the recipe")
     teacher = _resolve_spec(teacher, base) if not args.teacher else teacher
     print(f"teacher {teacher}")
     return _launch(DistillConfig, distill, recipe, training, "training", bool(args.resume), teacher=teacher,

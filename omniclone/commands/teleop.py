@@ -43,7 +43,7 @@ def register(subparsers) -> None:
     add_scene_arguments(serve)
     serve.add_argument("--dds-domain", type=int, default=0, metavar="ID", help="DDS domain id for --robot unitree (default 0)")
     serve.add_argument("--controller", metavar="SPEC",
-                       help="policy spec: default (the shipped transformer tracker), tracker:FILE.onnx, twist2:FILE.onnx[?drift=G], "
+                       help="policy spec: default (the shipped transformer tracker), tracker:FILE.onnx, twist2:FILE.onnx[?drift=G&speed=S], "
                        "replay (PD to the reference joints), hold, or module:package.module:Class; the robot's PD follows its actuation model")
     serve.add_argument("--controller-arg", action="append", metavar="KEY=VALUE", help="keyword argument for the controller (repeatable)")
     serve.add_argument("--buffer", type=int, default=2, metavar="F", help="FIFO depth in frames: (F-1) control periods of deliberate delay to absorb jitter (default 2)")

@@ -24,7 +24,7 @@ save, with metadata), progress.jsonl (one JSON record per iteration) and, on mjl
 (tensorboard --logdir outputs/tracker).
 
 Back-ends: mujoco (the default on the CPU) runs batched MuJoCo C envs on threads, distils a student
-from any teacher spec (twist2:FILE.onnx[?drift=GAIN], tracker:FILE.onnx|.pt) and fine-tunes it by PPO
+from any teacher spec (twist2:FILE.onnx[?drift=GAIN&speed=S], tracker:FILE.onnx|.pt) and fine-tunes it by PPO
 (--stage finetune); mjlab (MuJoCo Warp, the
 default with --device cuda, one or many GPUs) runs PPO for the teacher and DAgger for the student.
 """
@@ -47,7 +47,7 @@ def register(subparsers) -> None:
     p.add_argument("--init", metavar="RUN|CKPT", help="stage finetune: the distillation run (or its model_*.pt) to start from "
                    "(default: the recipe's training.finetune.init)")
     p.add_argument("--teacher", metavar="SPEC", help="stage student: on mjlab a teacher checkpoint model_*.pt; on mujoco a teacher spec "
-                   "twist2:FILE.onnx[?drift=GAIN] or tracker:FILE.onnx|.pt (default: the recipe's training.teacher)")
+                   "twist2:FILE.onnx[?drift=GAIN&speed=S] or tracker:FILE.onnx|.pt (default: the recipe's training.teacher)")
     p.add_argument("--num-envs", type=int, help="parallel environments (default: the recipe's, else 64 on mjlab / 128 on mujoco)")
     p.add_argument("--iterations", type=int, help="iterations (mjlab: 24 steps per env each, default 1000; mujoco: the recipe's steps_per_env)")
     p.add_argument("--threads", type=int, default=2, help="mujoco back-end: physics threads (default 2)")

@@ -41,7 +41,7 @@ def register(subparsers) -> None:
     serve.add_argument("--interface", default="lo", help="network interface for --robot unitree (default lo)")
     add_scene_arguments(serve)
     serve.add_argument("--controller", default="default", metavar="SPEC",
-                       help="low-level controller, a policy spec: default (the shipped tracker), tracker:FILE.onnx, twist2:FILE.onnx[?drift=G], "
+                       help="low-level controller, a policy spec: default (the shipped tracker), tracker:FILE.onnx, twist2:FILE.onnx[?drift=G&speed=S], "
                        "replay, hold, module:package.module:Class (aliases: auto, joint_replay); the robot's PD follows its actuation model")
     serve.add_argument("--tracker-checkpoint", metavar="FILE", help="tracker policy file instead of the shipped one")
     serve.add_argument("--duration", type=float, metavar="S", help="stop after this many seconds (default: until Ctrl-C)")

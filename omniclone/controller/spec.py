@@ -32,7 +32,7 @@ from omniclone.controller.base import Controller
 KINDS: tuple[str, ...] = ("default", "hold", "replay", "tracker", "twist2", "holosoma", "module")
 NEEDS_FILE = frozenset({"tracker", "twist2", "holosoma"})
 OPTIONS: dict[str, frozenset[str] | None] = {"twist2": frozenset({"drift", "lookahead", "speed"}), "module": None}  # None: any
-GRAMMAR = "default, hold, replay, tracker:FILE.onnx, twist2:FILE.onnx[?drift=G], holosoma:FILE.onnx, module:package.module:Class"
+GRAMMAR = "default, hold, replay, tracker:FILE.onnx, twist2:FILE.onnx[?drift=G&speed=S], holosoma:FILE.onnx, module:package.module:Class"
 DEFAULT_CONTROLLER: str = "default"
 ALIASES: dict[str, str] = {"auto": "default", "tracker": "default", "joint_replay": "replay"}  # older names every command takes
 

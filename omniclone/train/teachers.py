@@ -97,7 +97,7 @@ def parse_teacher_spec(spec: str) -> tuple[str, Path, dict]:
     except ControllerSpecError as exc:
         raise ValueError(f"teacher {spec!r}: {exc}") from None
     if parsed.kind not in TEACHER_KINDS:
-        raise ValueError(f"teacher {spec!r}: expected twist2:FILE.onnx[?drift=G] or tracker:FILE(.onnx|.pt)")
+        raise ValueError(f"teacher {spec!r}: expected twist2:FILE.onnx[?drift=G&speed=S] or tracker:FILE(.onnx|.pt)")
     return parsed.kind, Path(parsed.path), parsed.options
 
 
