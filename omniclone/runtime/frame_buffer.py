@@ -98,10 +98,10 @@ class FrameBuffer:
             self._pushed.notify_all()
         return item
 
-    def wait_for_push(self, seen: int, timeout_s: float) -> bool:
-        """Block until more than `seen` frames were ever pushed (True), or `timeout_s` passes (False)."""
+    def wait_for_frame(self, timeout_s: float) -> bool:
+        """Block until a frame waits in the queue, not yet released (True), or `timeout_s` passes (False)."""
         with self._pushed:
-            return self._pushed.wait_for(lambda: self.counters.pushed > seen, timeout_s)
+            return self._pushed.wait_for(lambda: len(self._queue) > 0, timeout_s)
 
     def __len__(self) -> int:
         return len(self._queue)

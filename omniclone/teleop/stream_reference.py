@@ -33,7 +33,6 @@ class StreamReference:
         self.btick: BufferTick | None = None  # this tick's release
         self.stages: dict[str, int] | None = None  # the tracked frame's latency stages (None: no fresh frame tracked)
         self.tracked: ReferenceFrame | None = None  # the reference the latest tick tracked (window[0])
-        self._pushes_seen = 0  # frames ever pushed into the FIFO when the latest tick released one
 
     @property
     def mode(self) -> str:
@@ -50,7 +49,6 @@ class StreamReference:
 
     def reference(self, tick: Tick, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
         now = tick.woke_ns
-        self._pushes_seen = self.buffer.counters.pushed
         btick = self.btick = self.buffer.tick(now, horizon)
         self.released(now, btick)
         window = self.supervisor.step(now, btick, self.receiver.last_accepted_ns, state, horizon)
@@ -58,9 +56,9 @@ class StreamReference:
         return window
 
     def wait_for_frame(self, timeout_s: float) -> bool:
-        """Lock-step: block until a frame arrived after the latest tick's release (True) or `timeout_s` passes (False),
-        so that simulated time waits for the stream's next frame instead of holding the last one."""
-        return self.buffer.wait_for_push(self._pushes_seen, timeout_s)
+        """Lock-step: block until the FIFO holds a frame not yet released (True) or `timeout_s` passes (False), so that
+        simulated time waits for the stream's next frame instead of holding the last one."""
+        return self.buffer.wait_for_frame(timeout_s)
 
     def restart_controller(self) -> bool:
         return False
