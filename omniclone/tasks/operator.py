@@ -64,6 +64,7 @@ class ScriptedOperator:
         self._approach_start = int(round(by_name["approach"].start * self.fps))
         self._lift_end = int(round(by_name["lift"].end * self.fps)) - 1
         self._carry = (by_name["carry"].start, by_name["carry"].end)
+        self._regrasp_length = 2 * (self._lift_end - self._approach_start)  # frames: back to the approach and forward again
         self.reset()
 
     @property
@@ -79,12 +80,12 @@ class ScriptedOperator:
     def max_frames(self) -> int:
         """Frames the plan takes at most: its own length, every gate's longest wait on every pass, and the re-grasps."""
         waits = sum(int(round(wait * self.fps)) for _, _, wait in GATES.values())
-        return self.num_frames + waits * (1 + MAX_REGRASPS) + MAX_REGRASPS * 2 * (self._lift_end - self._approach_start)
+        return self.num_frames + waits * (1 + MAX_REGRASPS) + MAX_REGRASPS * self._regrasp_length
 
     @property
     def regrasp_frames(self) -> int:
         """Frames the re-grasps added to the episode: each rewinds to the approach and comes forward again."""
-        return self.regrasps * 2 * (self._lift_end - self._approach_start)
+        return self.regrasps * self._regrasp_length
 
     def reset(self) -> None:
         self.index = 0  # the plan frame the newest sent frame realises (the plan's clock, held at a gate)
