@@ -32,7 +32,14 @@ LIFT_HEIGHT: float = 0.10  # m the cube is raised above its support before carry
 APPROACH_DISTANCE: float = 0.05
 PRE_GRASP_RISE: float = 0.02
 GRASP_STANDOFF: float = 0.0
-PLACE_CLEARANCE: float = -0.004  # m: the cube is pressed this far into the table top when it is let go (so it sits on it, not drops)
+# After the release the open hand backs off the cube's side farther than it came in, and higher: fingers still
+# opening or a wrist that sways on the way home must not brush the cube it just set down.
+RETRACT_DISTANCE: float = 0.10
+RETRACT_RISE: float = 0.05
+# m: the cube's bottom is this far above the table top when it is let go. A cube pressed into the table (the
+# earlier -4 mm) loaded the fingers on it, so one stayed jammed half closed and flicked the cube off the target
+# as the hand backed away; from 5 mm it drops onto the table.
+PLACE_CLEARANCE: float = 0.005
 CLEARANCE_REACH: float = 0.03  # m ahead of its rest the wrist rises to before it reaches out over the furniture
 CLEARANCE_HEIGHT: float = 0.12  # m above the surface it works on, the wrist's height there
 REACH_LEAN: float = 0.3  # rad of torso pitch for a reach 0.25 m ahead of the wrist's rest (0.15: the far cubes out of reach)
@@ -82,9 +89,12 @@ class TaskPlan:
         return self.phases[-1].name
 
 
+# The last 5 cm to the cube take this long: the tracked body sways 2-4 cm towards the cube while the arm reaches, and
+# a faster hand got there before the operator's correction had taken that out, so the palm struck the cube.
+APPROACH_S: float = 3.0
 # (name, duration s): the operator's timeline; a squat task takes longer to descend and rise.
 PHASES: tuple[tuple[str, float], ...] = (
-    ("settle", 1.0), ("raise", 0.8), ("level", 0.6), ("pre_grasp", 1.2), ("approach", 1.0), ("settle_grasp", 0.8),
+    ("settle", 1.0), ("raise", 0.8), ("level", 0.6), ("pre_grasp", 1.2), ("approach", APPROACH_S), ("settle_grasp", 0.8),
     ("close", POWER_GRASP_DURATION_S + 0.2), ("lift", 1.0), ("carry", 1.6), ("hover", 0.6), ("place", 1.2), ("settle_place", 0.5), ("release", 0.7),
     ("retract", 0.9), ("withdraw", 1.0), ("unlevel", 0.6), ("home", 1.0), ("rest", 1.0),
 )
@@ -125,7 +135,7 @@ def plan_task(layout: TaskLayout, grasp: HandGrasp, home_wrists: np.ndarray, hom
     place_w = target - offset
     carry_w = place_w + [0, 0, max(LIFT_HEIGHT, lift_w[2] - place_w[2])]
     pre_w = grasp_w - APPROACH_DISTANCE * normal + [0, 0, PRE_GRASP_RISE]
-    retract_w = place_w - APPROACH_DISTANCE * normal + [0, 0, PRE_GRASP_RISE]  # the approach backwards: off the cube's side first
+    retract_w = place_w - RETRACT_DISTANCE * normal + [0, 0, RETRACT_RISE]  # off the cube's side first, as the approach came in
     home = np.asarray(home_wrists[RIGHT], dtype=np.float64)
     # The hand rests below the table top, fingers pointing down and forward. It rises near the body (and moves to
     # the side of the cube), levels its fingers there, and only then reaches out over the furniture; on the way

@@ -10,7 +10,7 @@ from omniclone.embodiment.task_layout import sample_layout
 from omniclone.tasks import operator as operator_module
 from omniclone.tasks.operator import GATES, ScriptedOperator
 from omniclone.tasks.grasp import home_wrists, right_hand_grasp
-from omniclone.tasks.plan import GRASP_STANDOFF, PLACE_CLEARANCE, RIGHT, plan_task
+from omniclone.tasks.plan import GRASP_STANDOFF, PLACE_CLEARANCE, RETRACT_DISTANCE, RETRACT_RISE, RIGHT, plan_task
 
 LAYOUT = sample_layout("pick_place", 0)
 GRASP = right_hand_grasp(LAYOUT.object_edge)
@@ -59,7 +59,14 @@ def test_the_plan_visits_the_cube_and_the_target(pick_plan):
     np.testing.assert_allclose(at("close") + standoff, lay.object_pos, atol=1e-9)  # the grasp holds the cube's centre
     placed = at("place")  # in the hand: no stand-off
     assert np.hypot(*(placed[:2] - np.array(lay.target_centre[:2]))) < 1e-9
-    assert placed[2] - (lay.target_centre[2] + lay.object_edge / 2) == pytest.approx(PLACE_CLEARANCE)  # pressed onto the table
+    assert placed[2] - (lay.target_centre[2] + lay.object_edge / 2) == pytest.approx(PLACE_CLEARANCE)  # let go just above the table
+    assert 0 < PLACE_CLEARANCE < 0.01  # a short drop: not pressed into the table (the jammed finger), not thrown
+    # After the release the open hand backs off against the palm's normal, farther than it came in, and rises.
+    normal = rot.quat_apply(q, np.array(GRASP.palm_normal))
+    backed = at("retract") - at("release")
+    assert np.dot(backed, normal) == pytest.approx(-RETRACT_DISTANCE) and backed[2] == pytest.approx(RETRACT_RISE)
+    approach = at("approach") - at("pre_grasp")
+    assert RETRACT_DISTANCE > np.dot(approach, normal) > 0.0 and RETRACT_RISE > -approach[2] > 0.0
     closure = plan.closure
     assert closure[int(phases["close"].end * fps), 6:].min() > 0.99  # right hand closed once the close ends
     assert closure[int(phases["release"].end * fps), 6:].max() < 0.01  # the hand open again after the release
