@@ -135,7 +135,7 @@ def plan_task(layout: TaskLayout, grasp: HandGrasp, home_wrists: np.ndarray, hom
     place_w = target - offset
     carry_w = place_w + [0, 0, max(LIFT_HEIGHT, lift_w[2] - place_w[2])]
     pre_w = grasp_w - APPROACH_DISTANCE * normal + [0, 0, PRE_GRASP_RISE]
-    retract_w = place_w - RETRACT_DISTANCE * normal + [0, 0, RETRACT_RISE]  # off the cube's side first, as the approach came in
+    retract_w = place_w - RETRACT_DISTANCE * normal + [0, 0, RETRACT_RISE]  # off the cube's side first, farther and higher than the approach came in
     home = np.asarray(home_wrists[RIGHT], dtype=np.float64)
     # The hand rests below the table top, fingers pointing down and forward. It rises near the body (and moves to
     # the side of the cube), levels its fingers there, and only then reaches out over the furniture; on the way
