@@ -27,6 +27,8 @@ ticks of look-ahead let the head camera capture the frame after each sample's in
 a live stream in lock-step (`FollowedReference` over `StreamReference`) also waits, up to
 `LOCKSTEP_FRAME_WAIT_S`, for the stream's next frame before each tick: simulated time then moves with the
 stream's frames, not with the wall clock, and a starved sender costs wall time instead of held frames.
+After an episode reset the frames queued before it are dropped and the first tick waits up to
+`LOCKSTEP_RESET_FRAME_WAIT_S`: the new episode begins on the stream's first frame sent after the reset.
 
 Episode reset (`request_reset`): between two ticks the back-end is put into a new pose (the sim
 back-end's `reset_pose`), the queued samples are discarded and the controller restarts, so the
@@ -52,6 +54,7 @@ from omniclone.embodiment.timing import POLICY_DT
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.runtime.backend import RobotBackend
 from omniclone.runtime.loop import ControllerErrorPolicy, ControllerFault, LoopKernel, TickRecord
+from omniclone.runtime.reference import pose_frame
 from omniclone.runtime.rate import CallerPaced, SlewedClock, Tick, raise_thread_priority
 from omniclone.runtime.report import LoopStats
 from omniclone.runtime.safety import TargetLimits
@@ -61,6 +64,7 @@ logger = logging.getLogger(__name__)
 DEFAULT_MAX_SLEW: float = 0.01  # hardware: at most 1 % longer ticks while a caller catches up
 LOCKSTEP_AHEAD: int = 3  # lock-step: ticks the loop may run ahead of the caller (covers one 30 Hz camera period)
 LOCKSTEP_FRAME_WAIT_S: float = 0.25  # lock-step, following a stream: longest a tick waits for the stream's next frame
+LOCKSTEP_RESET_FRAME_WAIT_S: float = 5.0  # the same for the first tick after an episode reset (the stream starts the episode)
 MAX_CONSECUTIVE_ERRORS: int = 5
 
 
@@ -170,10 +174,7 @@ class CommandReference:
 
     def begin(self, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
         """The warm-up window: the robot's own pose, at rest."""
-        z3, z29 = np.zeros(3), np.zeros_like(state.joint_pos)
-        pose = ReferenceFrame(state.time, np.asarray(state.root_pos, float), np.asarray(state.root_quat, float),
-                              np.asarray(state.joint_pos, float), z29, z3, z3)
-        return [pose] * (horizon + 1)
+        return [pose_frame(state, state.time)] * (horizon + 1)
 
     def reference(self, tick: Tick, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
         self.loop.last_tick_time = state.time
@@ -232,7 +233,7 @@ class FollowedReference:
 
     def request_restart(self) -> None:
         self._restart = True
-        if hasattr(self.inner, "request_restart"):  # a clip is placed anew at the reset robot
+        if hasattr(self.inner, "request_restart"):  # a clip is placed anew at the reset robot; a stream drops what was queued
             self.inner.request_restart()
 
     def finish(self, record: TickRecord) -> None:
@@ -288,6 +289,7 @@ class ControlLoop:
         self._reset_request: Callable[[RobotState, Command | None], ReferenceFrame | None] | None = None
         self._reset_done = threading.Event()
         self._reset_layout = None
+        self._after_reset = False  # lock-step: the next tick is the first of a new episode
         self.resets = 0
         self.latest_state: RobotState | None = None  # the robot's state at the latest completed tick (read by other threads)
 
@@ -322,6 +324,7 @@ class ControlLoop:
                 self.backend.reset_pose(frame, layout=self._reset_layout)
             self.samples.clear()
             self.reference.request_restart()
+            self._after_reset = True
             self.resets += 1
         finally:
             self._reset_done.set()
@@ -359,7 +362,14 @@ class ControlLoop:
     def _room(self) -> bool:
         if not self.samples.wait_for_room(LOCKSTEP_AHEAD, lambda: self._stop.is_set() or self._reset_request is not None):
             return False
-        self.reference.wait_for_frame(LOCKSTEP_FRAME_WAIT_S)
+        # After a reset the caller may still be starting the episode's stream: its first tick waits longer, so the
+        # episode begins on the stream's first frame rather than on the last one sent before the reset.
+        patience = LOCKSTEP_RESET_FRAME_WAIT_S if self._after_reset else LOCKSTEP_FRAME_WAIT_S
+        self._after_reset = False
+        deadline = time.monotonic() + patience
+        while not self.reference.wait_for_frame(min(LOCKSTEP_FRAME_WAIT_S, max(deadline - time.monotonic(), 0.0))):
+            if self._stop.is_set() or self._reset_request is not None or time.monotonic() >= deadline:
+                break
         return True
 
     def _run(self) -> None:

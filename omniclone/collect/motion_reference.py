@@ -19,6 +19,7 @@ from omniclone.embodiment.frame_kinematics import FrameKinematics
 from omniclone.embodiment.state import RobotState
 from omniclone.motion.clip import MotionClip
 from omniclone.motion.frame import ReferenceFrame
+from omniclone.runtime.clock import robot_time_ns
 from omniclone.runtime.frame_buffer import BufferedFrame, BufferTick
 from omniclone.runtime.loop import TickRecord
 from omniclone.runtime.rate import Tick
@@ -47,7 +48,7 @@ class MotionReference:
 
     def begin(self, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
         self._engage(state, 0)
-        window = self.supervisor.step(_ns(state), BufferTick(None, False, 0, [], 0), None, state, horizon)
+        window = self.supervisor.step(robot_time_ns(state), BufferTick(None, False, 0, [], 0), None, state, horizon)
         self.tracked = window[0]
         return window
 
@@ -83,7 +84,7 @@ class MotionReference:
         if self._replace:
             self._replace = False
             self._engage(state, self._k)
-        now = _ns(state)
+        now = robot_time_ns(state)
         frames = [self._frame(self._k + j) for j in range(horizon + 1)]
         for old in [i for i in self._frames if i < self._k]:
             del self._frames[old]
@@ -102,7 +103,3 @@ class MotionReference:
     def finish(self, record: TickRecord) -> None:
         """Nothing to stamp: the frames come from a file."""
 
-
-def _ns(state: RobotState) -> int:
-    """The robot's own clock (ns): ramps follow simulated time, whatever the wall clock does."""
-    return int(round(float(state.time) * 1e9))

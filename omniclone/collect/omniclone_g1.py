@@ -14,7 +14,7 @@ import sys
 import time
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from lerobot.robots.robot import Robot
@@ -113,6 +113,9 @@ class OmniCloneG1(Robot):
         self._t0 = 0.0
         self.episode = 0  # episodes begun in this session (the task layout's seed offset)
         self.task_outcomes: list[dict[str, Any]] = []  # the task scene's episode-row fields of every saved episode
+        # Where each episode begins, for a caller that scripts them (`omniclone task record`: its operator's first frame for
+        # the episode's layout, which it may plan meanwhile); None: the pose `episode_reset` names.
+        self.episode_start: Callable[[Any], ReferenceFrame] | None = None
 
     # -- features -------------------------------------------------------------------------------------
 
@@ -194,22 +197,28 @@ class OmniCloneG1(Robot):
         self.task_outcomes.append(fields)
         return fields
 
-    def reset_episode(self) -> None:
-        """Reset the simulated robot for a new episode (`episode_reset`): the next observation is of the new pose, and in a
-        task scene the next layout (seed `scene_seed` + episode number).
+    def reset_episode(self, next_layout: bool = True) -> None:
+        """Reset the simulated robot for a new episode (`episode_reset`, or `episode_start` where a caller set it): the next
+        observation is of the new pose, and in a task scene the next layout (seed `scene_seed` + episode number; the
+        current one again with `next_layout=False`, the first episode's start).
 
         Called by the dataset after each saved or re-recorded episode; a no-op on back-ends that cannot teleport."""
         mode = self.config.episode_reset
         if self.loop is None or mode == "none" or not hasattr(self.backend, "reset_pose"):
             return
         layout = None
-        if self.layout is not None:
+        if self.layout is not None and next_layout:
             from omniclone.embodiment.task_layout import sample_layout
 
             self.episode += 1
             layout = sample_layout(self.config.scene, self.config.scene_seed + self.episode)
-        at_origin = layout is not None and mode == "stand"
-        if not self.loop.request_reset(lambda state, command: episode_start_pose(mode, state, command, at_origin), layout=layout):
+        if self.episode_start is not None:
+            start = self.episode_start(layout if layout is not None else self.layout)
+            make_frame = lambda state, command: start  # noqa: E731
+        else:
+            at_origin = self.layout is not None and mode == "stand"
+            make_frame = lambda state, command: episode_start_pose(mode, state, command, at_origin)  # noqa: E731
+        if not self.loop.request_reset(make_frame, layout=layout):
             logger.warning("%s: the episode reset did not happen (control loop not running)", self)
 
     def disconnect(self) -> None:

@@ -18,6 +18,11 @@ from functools import lru_cache
 monotonic_ns = time.monotonic_ns
 
 
+def robot_time_ns(state) -> int:
+    """A `RobotState`'s own clock in ns (simulation time, or the robot's since connect): what ramps of the robot's motion run on."""
+    return int(round(float(state.time) * 1e9))
+
+
 @lru_cache(maxsize=1)
 def clock_domain_id() -> int:
     """A 32-bit id shared by every process whose monotonic clock is this one (the kernel boot id's hash)."""

@@ -78,6 +78,22 @@ def _stacked_pair(xs: list, ys: list) -> tuple[np.ndarray, np.ndarray] | None:
     return (x, y) if x.shape == y.shape else None
 
 
+def pose_frame(state: RobotState, time: float, kinematics: FrameKinematics | None = None) -> ReferenceFrame:
+    """The robot's own pose now (root, joints, head), at rest: where a ramp starts when the robot was put somewhere new."""
+    z3 = np.zeros(3)
+    frame = ReferenceFrame(
+        time=time,
+        root_pos=np.asarray(state.root_pos, dtype=np.float64).copy(),
+        root_quat=np.asarray(state.root_quat, dtype=np.float64).copy(),
+        joint_pos=np.asarray(state.joint_pos, dtype=np.float64).copy(),
+        joint_vel=np.zeros(len(JOINT_NAMES)),
+        root_lin_vel=z3,
+        root_ang_vel=z3.copy(),
+        head_pos=None if state.head_pos is None else np.asarray(state.head_pos, dtype=np.float64).copy(),
+    )
+    return kinematics.fill_bodies(frame) if kinematics is not None else frame
+
+
 def standing_frame(state: RobotState, time: float, kinematics: FrameKinematics | None = None) -> ReferenceFrame:
     """The default standing pose where the robot is now (its xy and heading), at rest: the safe hold's target."""
     root_pos = np.array([state.root_pos[0], state.root_pos[1], DEFAULT_ROOT_HEIGHT])

@@ -5,7 +5,8 @@ Modes: `waiting` (no frame yet: hold the standing pose), `tracking` (the buffer'
 `safe_hold` (no accepted packet for `stale_timeout_s`: ramp to the safe pose and stay there).
 Every change of what is tracked — the first frame, entering or leaving the safe hold, a new
 sender session — is a smooth ramp of `ramp_s` from the reference last commanded, so the robot
-never sees a step in its reference. The controller keeps running throughout: a balancing
+never sees a step in its reference; after an episode reset (`restart_from`) the ramp starts from
+the pose the robot was put in. The controller keeps running throughout: a balancing
 tracker keeps balancing while it is brought to the safe pose.
 """
 
@@ -18,7 +19,7 @@ from omniclone.embodiment.state import RobotState
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.runtime.engage import SAFE_HOLD, TRACKING, WAITING, Engagement
 from omniclone.runtime.frame_buffer import BufferTick
-from omniclone.runtime.reference import blend_window, smoothstep, standing_frame
+from omniclone.runtime.reference import blend_window, pose_frame, smoothstep, standing_frame
 
 __all__ = ["SAFE_HOLD", "TRACKING", "WAITING", "ModeChange", "ReferenceSupervisor", "SupervisorConfig"]
 
@@ -66,8 +67,11 @@ class ReferenceSupervisor:
     def mode(self) -> str:
         return self.engagement.mode
 
-    def step(self, now_ns: int, tick: BufferTick, last_accepted_ns: int | None, state: RobotState, horizon: int = 0) -> list[ReferenceFrame]:
-        """The reference window (1 + horizon frames) to track at `now_ns`."""
+    def step(self, now_ns: int, tick: BufferTick, last_accepted_ns: int | None, state: RobotState, horizon: int = 0,
+             ramp_ns: int | None = None) -> list[ReferenceFrame]:
+        """The reference window (1 + horizon frames) to track at `now_ns` (the clock of `last_accepted_ns`); ramps run on
+        `ramp_ns` where given (a robot's own clock: a lock-step simulation's ramp spans its ticks, not wall time)."""
+        clock = now_ns if ramp_ns is None else ramp_ns
         cfg = self.config
         stale = last_accepted_ns is None or now_ns - last_accepted_ns > cfg.stale_timeout_s * 1e9
         current = tick.current
@@ -75,7 +79,7 @@ class ReferenceSupervisor:
         live = not stale and (current is not None if old == WAITING else tick.fresh)
         if old == TRACKING and stale:  # the hold frame of the safe hold is where the robot is now
             self._hold_frame = self._safe_frame(state, current)
-        new = self.engagement.update(now_ns, live=live, stale=stale)
+        new = self.engagement.update(clock, live=live, stale=stale)
         if new is not None:
             self._ramp_from = self._last_output
             why = {WAITING: "first frame", SAFE_HOLD: "stream resumed"}.get(old) if new == TRACKING else f"no packet for {cfg.stale_timeout_s:g} s"
@@ -86,23 +90,31 @@ class ReferenceSupervisor:
             self._session = current.session
             self.changes.append(ModeChange(now_ns, TRACKING, TRACKING, "new sender session"))
             self._ramp_from = self._last_output
-            self.engagement.restart_ramp(now_ns)
+            self.engagement.restart_ramp(clock)
 
         if self.mode == TRACKING and current is not None:
             target = [current.frame] + tick.lookahead
         else:
             target = [self._hold_frame] * (1 + horizon)
-        window = self._ramped(now_ns, target)
+        window = self._ramped(clock, target)
         self._last_output = window
         return window
+
+    def restart_from(self, ramp_ns: int, state: RobotState) -> None:
+        """The robot was just put into a new pose (an episode reset): ramp from that pose, at rest, into what is tracked
+        or held now; a hold (waiting, safe hold) holds the standing pose where the robot now is."""
+        self._last_output = self._ramp_from = [pose_frame(state, 0.0, self.kinematics)]
+        if self.mode != TRACKING:
+            self._hold_frame = standing_frame(state, 0.0, self.kinematics)
+        self.engagement.restart_ramp(ramp_ns, self.engagement.engage if self.mode == TRACKING else self.engagement.hold)
 
     def _safe_frame(self, state: RobotState, current) -> ReferenceFrame:
         if self.config.safe_hold == "stand" or current is None:
             return standing_frame(state, current.frame.time if current is not None else 0.0, self.kinematics)
         return current.frame
 
-    def _ramped(self, now_ns: int, target: list[ReferenceFrame]) -> list[ReferenceFrame]:
-        alpha = self.engagement.progress(now_ns)
+    def _ramped(self, ramp_ns: int, target: list[ReferenceFrame]) -> list[ReferenceFrame]:
+        alpha = self.engagement.progress(ramp_ns)
         self.ramping = alpha is not None
         if alpha is None:
             return target

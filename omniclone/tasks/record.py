@@ -10,6 +10,12 @@ run the whole plan and its settling time (the operator ends LeRobot's loop early
 arrow does), not after a wall-clock time: a starved loop records fewer rows per second, never a shorter task. Like a person at the controls it
 watches the robot's right hand and the cube (the sim's state) and corrects its own hand. Each saved episode's row of
 meta/episodes carries the task's success and reasons (`OmniCloneG1.episode_fields`).
+
+Each episode begins where its operator's plan begins, as `tasks.episode` begins its own: the robot's episode
+reset (`OmniCloneG1.episode_start`) plans the next layout's episode and puts the robot into its first frame,
+frames sent before the reset are dropped, and the episode's first tick waits for that frame. A robot reset to
+standing instead, off the plan's slightly crouched, balanced start, tracked the plan several centimetres off
+and succeeded at 28 of 40 pick_place seeds where the plan's start gave 39 (docs/tasks.md).
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ import numpy as np
 from omniclone.embodiment.bodies import HAND_INDICES
 from omniclone.embodiment.task_layout import TASK_NAMES, TaskLayout
 from omniclone.embodiment.timing import POLICY_HZ
+from omniclone.motion.frame import ReferenceFrame
 from omniclone.tasks.grasp import home_wrists, right_hand_grasp
 from omniclone.tasks.operator import ScriptedOperator
 from omniclone.tasks.plan import RIGHT, plan_task
@@ -55,37 +62,56 @@ class RecordSettings:
 class OperatorStream:
     """The operator thread: for the current episode's layout, a plan realised frame by frame and sent over UDP, one frame per robot tick."""
 
-    def __init__(self, robot, sender, events: dict) -> None:
+    def __init__(self, robot, sender) -> None:
         self.robot = robot
         self.sender = sender
-        self.events = events  # LeRobot's record-loop events: exit_early ends the episode once the plan has run
-        self._end_k: int | None = None
-        self._ended = False
+        self._end_k: int | None = None  # the episode's rows: its ticks up to SETTLE_S after the operator's last frame
+        self._rows0 = 0  # the robot's observations taken before the episode began
         self.operator: ScriptedOperator | None = None
         self._episode_t0: float | None = None
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._thread: threading.Thread | None = None
         self._home = home_wrists()
+        self._realiser = None  # the IK solvers, built once (`ScriptedOperator`)
+        self._kinematics = None
+        self._pending: tuple[ScriptedOperator, ReferenceFrame] | None = None  # the planned episode and its first frame
         self._last_k = -1
-        self._stale = None  # the robot's state object when the episode was planned (the previous episode's last tick)
+        self._stale = None  # the robot's state object when the episode began (the last tick before its reset)
         self.sent = 0
         self.error: BaseException | None = None
 
-    def prepare(self, layout: TaskLayout) -> ScriptedOperator:
-        """Plan the episode of `layout` (IK realisation, ~2 s) and send its first frame; the robot's clock waits meanwhile."""
+    def plan_episode(self, layout: TaskLayout) -> ReferenceFrame:
+        """The robot's `episode_start`: plan the episode of `layout` (IK realisation, ~2 s) and return its first frame,
+        where the robot is put; `begin` then starts the stream there. Meanwhile the last episode's operator is stopped,
+        so nothing it sends reaches the new episode."""
+        with self._lock:
+            self.operator = None
         plan = plan_task(layout, right_hand_grasp(layout.object_edge), *self._home)
-        operator = ScriptedOperator(plan, realiser=self.operator.realiser if self.operator else None,
-                                    kinematics=self.operator.kinematics if self.operator else None)
+        operator = ScriptedOperator(plan, realiser=self._realiser, kinematics=self._kinematics)
+        self._realiser, self._kinematics = operator.realiser, operator.kinematics
+        self._pending = (operator, operator.frame(0))
+        return self._pending[1]
+
+    def begin(self) -> ScriptedOperator:
+        """Start the planned episode on the reset robot: its first frame is sent and the operator watches the ticks that follow."""
+        if self._pending is None:
+            raise TaskRecordError("the robot did not reset for the next episode: no episode was planned")
+        (operator, first), self._pending = self._pending, None
         with self._lock:
             self.operator = operator
-            self._end_k = None  # the tick the episode ends at: SETTLE_S after the operator's last frame
-            self._ended = False
+            self._end_k = None
+            self._rows0 = self.robot.samples.returned
             self._episode_t0 = None
             self._last_k = -1
-            self._stale = getattr(self.robot.loop, "latest_state", None)
-        self._send(operator.frame(0))
+            self._stale = getattr(self.robot.loop, "latest_state", None)  # the last tick before the reset
+        self._send(first)
         return operator
+
+    def episode_recorded(self) -> bool:
+        """Whether the recorder has taken every row of the episode: each tick up to SETTLE_S after the operator's last frame."""
+        end = self._end_k
+        return end is not None and self.robot.samples.returned - self._rows0 >= end
 
     def start(self) -> None:
         self._thread = threading.Thread(target=self._run, name="omniclone-task-operator", daemon=True)
@@ -122,12 +148,24 @@ class OperatorStream:
                             self._send(op.frame(k + 1))
                             if self._end_k is None and op.done:
                                 self._end_k = k + 1 + int(round(SETTLE_S * POLICY_HZ))
-                            if self._end_k is not None and k + 1 >= self._end_k and not self._ended:
-                                self._ended = True  # once: LeRobot clears the flag as its loop ends
-                                self.events["exit_early"] = True
                 time.sleep(POLL_S)
         except BaseException as exc:  # reported by record_task
             self.error = exc
+
+
+class EpisodeEvents(dict):
+    """LeRobot's record-loop events, where `exit_early` also holds once the recorder has taken the episode's last row.
+
+    The record loop reads the flag before it takes each observation, so an episode is exactly its ticks: an
+    operator thread setting the flag would race the recorder, which runs up to `LOCKSTEP_AHEAD` ticks behind
+    the lock-step robot or catches up on it."""
+
+    def __init__(self, stream: OperatorStream) -> None:
+        super().__init__(exit_early=False, stop_recording=False, rerecord_episode=False)
+        self.stream = stream
+
+    def __getitem__(self, key: str):
+        return True if key == "exit_early" and self.stream.episode_recorded() else super().__getitem__(key)
 
 
 def record_task(settings: RecordSettings, progress: Callable[[int, int, dict], None] | None = None) -> dict:
@@ -170,21 +208,23 @@ def record_task(settings: RecordSettings, progress: Callable[[int, int, dict], N
     try:
         sender = Sender(("127.0.0.1", teleop.source.receiver.address[1]))
         robot.connect()
-        events = {"exit_early": False, "stop_recording": False, "rerecord_episode": False}
-        stream = OperatorStream(robot, sender, events)
-        stream.prepare(robot.layout)
+        stream = OperatorStream(robot, sender)
+        events = EpisodeEvents(stream)
+        stream.start()  # the operator thread: it sends nothing until an episode begins
+        robot.episode_start = stream.plan_episode  # every episode starts where its operator's plan does
+        robot.reset_episode(next_layout=False)
+        operator = stream.begin()
         if not teleop.wait_for_first_frame(FIRST_FRAME_TIMEOUT_S):
             raise TaskRecordError(f"no operator frame reached the teleop receiver within {FIRST_FRAME_TIMEOUT_S:g} s")
         dataset = LeRobotDataset.create(settings.repo_id, int(POLICY_HZ), features, root=root, robot_type=robot.name,
                                         streaming_encoding=True, encoder_threads=1,
                                         rgb_encoder=RGBEncoderConfig(vcodec="h264", preset="ultrafast"))
         processors = make_default_processors()
-        stream.start()
         for e in range(settings.episodes):
             if e > 0:
-                stream.prepare(robot.layout)  # the robot reset to the next layout when the last episode was saved
+                operator = stream.begin()  # saving the last episode reset the robot to the next layout's start (`plan_episode`)
             layout = robot.layout
-            seconds = WALL_TIME_LIMIT * (stream.operator.max_frames / POLICY_HZ + SETTLE_S)
+            seconds = WALL_TIME_LIMIT * (operator.max_frames / POLICY_HZ + SETTLE_S)
             events["exit_early"] = False
             record_loop(robot=robot, events=events, fps=int(POLICY_HZ), teleop_action_processor=processors[0],
                         robot_action_processor=processors[1], robot_observation_processor=processors[2], dataset=dataset,
@@ -193,9 +233,9 @@ def record_task(settings: RecordSettings, progress: Callable[[int, int, dict], N
                 raise TaskRecordError(f"the scripted operator failed: {stream.error!r}") from stream.error
             dataset.save_episode()
             fields = dict(robot.task_outcomes[-1])
-            fields["operator_waited_frames"] = dict(stream.operator.waited)  # held at its gates (tasks.operator.GATES)
-            fields["operator_regrasps"] = stream.operator.regrasps  # grasps tried again (tasks.operator.MAX_REGRASPS)
-            fields["operator_regrasp_frames"] = stream.operator.regrasp_frames
+            fields["operator_waited_frames"] = dict(operator.waited)  # held at its gates (tasks.operator.GATES)
+            fields["operator_regrasps"] = operator.regrasps  # grasps tried again (tasks.operator.MAX_REGRASPS)
+            fields["operator_regrasp_frames"] = operator.regrasp_frames
             episodes.append(fields)
             if progress:
                 progress(e + 1, settings.episodes, fields)

@@ -3,7 +3,9 @@
 Used by `teleop serve` (`server.TeleopReference` adds the phase lock and its log) and by
 `omniclone_g1` when `lerobot-record --teleop.source=udp` runs in the same process
 (`teleop.udp_frame_source`): both give the tracker the same window, the released frame and the FIFO's
-look-ahead, with the body positions the receiver computed (FK runs once, in the receiver).
+look-ahead, with the body positions the receiver computed (FK runs once, in the receiver). Staleness is
+judged on the wall clock the packets arrive on; ramps run on the robot's own clock (`RobotState.time`), so a
+lock-step simulation ramps over the same ticks however fast it runs.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import numpy as np
 from omniclone.embodiment.frame_kinematics import FrameKinematics
 from omniclone.embodiment.state import RobotState
 from omniclone.motion.frame import ReferenceFrame
-from omniclone.runtime.clock import monotonic_ns
+from omniclone.runtime.clock import monotonic_ns, robot_time_ns
 from omniclone.runtime.loop import TickRecord
 from omniclone.runtime.rate import Tick
 from omniclone.runtime.frame_buffer import BufferTick, FrameBuffer
@@ -33,6 +35,7 @@ class StreamReference:
         self.btick: BufferTick | None = None  # this tick's release
         self.stages: dict[str, int] | None = None  # the tracked frame's latency stages (None: no fresh frame tracked)
         self.tracked: ReferenceFrame | None = None  # the reference the latest tick tracked (window[0])
+        self._restarted = False  # an episode reset put the robot into a new pose since the last tick
 
     @property
     def mode(self) -> str:
@@ -40,7 +43,7 @@ class StreamReference:
 
     def begin(self, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
         self.supervisor = ReferenceSupervisor(self.config, state, self.kinematics)
-        window = self.supervisor.step(monotonic_ns(), BufferTick(None, False, 0, [], 0), None, state, horizon)
+        window = self.supervisor.step(monotonic_ns(), BufferTick(None, False, 0, [], 0), None, state, horizon, robot_time_ns(state))
         self.tracked = window[0]
         return window
 
@@ -49,9 +52,12 @@ class StreamReference:
 
     def reference(self, tick: Tick, state: RobotState, hands: np.ndarray, horizon: int) -> list[ReferenceFrame]:
         now = tick.woke_ns
+        if self._restarted:
+            self._restarted = False
+            self.supervisor.restart_from(robot_time_ns(state), state)
         btick = self.btick = self.buffer.tick(now, horizon)
         self.released(now, btick)
-        window = self.supervisor.step(now, btick, self.receiver.last_accepted_ns, state, horizon)
+        window = self.supervisor.step(now, btick, self.receiver.last_accepted_ns, state, horizon, robot_time_ns(state))
         self.tracked = window[0]
         return window
 
@@ -62,6 +68,12 @@ class StreamReference:
 
     def restart_controller(self) -> bool:
         return False
+
+    def request_restart(self) -> None:
+        """An episode reset (`omniclone_g1`, between two ticks): the frames still queued were sent for the robot before
+        it, and are dropped; the next tick ramps from the robot's new pose into the stream's next frame."""
+        self.buffer.clear()
+        self._restarted = self.supervisor is not None
 
     def finish(self, record: TickRecord) -> None:
         btick = self.btick

@@ -69,3 +69,55 @@ def test_a_lockstep_loop_waits_for_each_frame_of_a_slow_sender():
     assert counters.skipped == 0
     assert counters.held <= 1, counters  # at most the first tick, before the operator thread saw a state
     assert counters.released >= FRAMES
+
+
+def test_after_an_episode_reset_the_first_tick_waits_for_the_streams_next_frame_and_drops_older_ones():
+    import numpy as np
+
+    from omniclone.collect.control_loop import LOCKSTEP_AHEAD, LOCKSTEP_FRAME_WAIT_S
+    from omniclone.collect.omniclone_g1 import episode_start_pose
+
+    source = UdpFrameSource(("127.0.0.1", 0), key=None, buffer=1, stale_timeout_s=30.0)
+    address = source.open()
+    backend = SimBackend(camera="none")
+    backend.connect()
+    samples = SampleQueue(lockstep=True)
+    loop = ControlLoop(backend, JointReplayController(), CommandBuffer(), TargetLimits(), samples, lockstep=True,
+                       follow=source.follow(ramp_s=0.0))
+    clip = swaying_clip(seconds=2.0)
+    sender = Sender(address)
+
+    def send(frame):
+        now = time.monotonic_ns()
+        sender.send(frame, now, now)
+
+    try:
+        send(clip.frame(0))
+        loop.start()
+        for k in range(1, 6):  # a few ticks of the first episode, a frame for each
+            assert samples.next(timeout=5.0, complete_until=lambda: None) is not None
+            send(clip.frame(k))
+        deadline = time.monotonic() + 5.0
+        while samples.complete_backlog(None) < LOCKSTEP_AHEAD and time.monotonic() < deadline:
+            time.sleep(0.01)  # the loop runs ahead of this recorder, holding the last frame, until it waits for room
+        stale = clip.frame(40)  # sent for the robot before the reset, still queued when it happens
+        send(stale)
+        time.sleep(0.1)
+        assert len(source.buffer) == 1 and samples.complete_backlog(None) == LOCKSTEP_AHEAD
+        ticks = loop.kernel.ticks
+        assert loop.request_reset(lambda state, command: episode_start_pose("stand", state, command, at_origin=True))
+        assert len(source.buffer) == 0  # what was queued before the reset is dropped
+        time.sleep(2 * LOCKSTEP_FRAME_WAIT_S)
+        assert loop.kernel.ticks == ticks  # the new episode's first tick still waits for the stream
+        first = clip.frame(20)
+        send(first)
+        sample = samples.next(timeout=5.0, complete_until=lambda: None)
+    finally:
+        loop.stop()
+        source.stop()
+        backend.disconnect()
+        sender.close()
+    assert sample is not None
+    np.testing.assert_allclose(sample.state.root_pos[:2], [0.0, 0.0], atol=1e-9)  # the reset pose, at the origin
+    np.testing.assert_allclose(sample.command.joint_pos, first.joint_pos, atol=1e-9)  # it tracks the frame sent after the reset
+    assert np.abs(sample.command.joint_pos - stale.joint_pos).max() > 0.05

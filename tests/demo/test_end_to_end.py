@@ -52,9 +52,8 @@ def test_dataset_holds_the_scripted_task_episode_with_its_verdict_and_the_report
     layout = sample_layout("pick_place", 0)
     planned = int(round((plan_task(layout, right_hand_grasp(layout.object_edge), *home_wrists()).duration + SETTLE_S) * 50))
     planned += sum(rec["per_episode"][0]["operator_waited_frames"].values()) + rec["per_episode"][0]["operator_regrasp_frames"]
-    # One row fewer is possible: the operator's clock starts at the first robot state it sees, which under load can
-    # be the tick before the recorder's first row (one CI-like run: 984 rows for 985 planned; a quiet run: equal).
-    assert planned - 1 <= ds.num_frames <= planned + 3 and ds.num_frames == rec["frames"] == sum(rec["episode_frames"])
+    # exactly, whatever the load: the episode starts on its stream's first frame and ends once its last row is taken
+    assert ds.num_frames == planned == rec["frames"] == sum(rec["episode_frames"])
     assert {"observation.images.head", "observation.state", "action"} <= set(ds.features)
     assert tuple(ds[0]["observation.images.head"].shape) == (3, 480, 640)
     episode = ds.meta.episodes[0]

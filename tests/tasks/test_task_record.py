@@ -41,8 +41,14 @@ def test_scripted_episodes_are_recorded_with_their_verdicts(tmp_path):
     assert summary["frames"] == ds.num_frames == sum(lengths)
     # (plus the frames the operator held at its gates, waiting for the robot's hand or the cube, and any re-grasp)
     planned = [p + sum(f["operator_waited_frames"].values()) + f["operator_regrasp_frames"] for p, f in zip(planned, summary["per_episode"])]
-    # one row fewer is possible under load: the operator's clock may start on the tick before the recorder's first row
-    assert all(p - 1 <= n <= p + 3 for p, n in zip(planned, lengths)), (lengths, planned)
+    assert lengths == planned
+    # each episode starts where its operator's plan starts (the robot's reset), as `run_scripted_episode` does
+    from omniclone.tasks.operator import ScriptedOperator
+
+    states = np.asarray(ds.hf_dataset.with_format("numpy")[:]["observation.state"])
+    for e, lay in enumerate((sample_layout("pick_place", 3), sample_layout("pick_place", 4))):
+        start = ScriptedOperator(plan_task(lay, right_hand_grasp(lay.object_edge), *home_wrists())).frame(0)
+        np.testing.assert_allclose(states[sum(lengths[:e]), :29], start.joint_pos, atol=1e-5)
     assert summary["robot"]["falls"] == 0
     # the recorded commands are the operator's: the right hand closes during the grasp and the arm reaches out
     hands = np.asarray(ds.hf_dataset.with_format("numpy")[:]["action"])[:, 29 + 6 : 29 + 12]

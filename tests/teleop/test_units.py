@@ -153,6 +153,34 @@ def test_supervisor_ramps_in_goes_to_safe_hold_and_resumes():
         SupervisorConfig(safe_hold="drop")
 
 
+def test_after_an_episode_reset_the_supervisor_ramps_from_the_new_pose_on_the_robot_clock():
+    from omniclone.motion.frame import ReferenceFrame
+    from omniclone.runtime.frame_buffer import BufferedFrame
+
+    sim = G1Sim()
+    state = sim.reset()
+    sup = ReferenceSupervisor(SupervisorConfig(stale_timeout_s=5.0, ramp_s=0.1), state)
+    frames = _frames(20)
+    tick = lambda i: BufferTick(BufferedFrame(i, 1, frames[i], 0), True, 0, [], 0)  # noqa: E731
+    for k in range(10):  # tracking the stream, the first ramp over
+        sup.step(k * 20 * MS, tick(k), k * 20 * MS, state, ramp_ns=k * 20 * MS)
+    np.testing.assert_array_equal(sup.step(10 * 20 * MS, tick(10), 10 * 20 * MS, state, ramp_ns=10 * 20 * MS)[0].joint_pos, frames[10].joint_pos)
+    crouched = DEFAULT_JOINT_POS.copy()
+    crouched[[3, 9]] += 0.4  # both knees
+    reset = sim.reset(ReferenceFrame(0.0, np.array([0.5, 0.0, 0.7]), np.array([1.0, 0, 0, 0]), crouched, np.zeros(29), np.zeros(3), np.zeros(3)))
+    robot_t0 = 7_000 * MS  # the robot's clock after the reset, unrelated to the wall clock
+    sup.restart_from(robot_t0, reset)
+    wall = 60_000 * MS  # a minute of wall time later: the ramp runs on the robot's clock, so it has not begun
+    first = sup.step(wall, tick(11), wall, reset, ramp_ns=robot_t0)[0]
+    np.testing.assert_allclose(first.joint_pos, crouched, atol=1e-12)  # it starts at the pose the robot was put in
+    np.testing.assert_allclose(first.root_pos, [0.5, 0.0, 0.7], atol=1e-12)
+    half = sup.step(wall + 50 * MS, tick(12), wall, reset, ramp_ns=robot_t0 + 50 * MS)[0]
+    np.testing.assert_allclose(half.joint_pos, 0.5 * crouched + 0.5 * frames[12].joint_pos, atol=1e-9)  # smoothstep(0.5) = 0.5
+    done = sup.step(wall + 20 * MS, tick(13), wall, reset, ramp_ns=robot_t0 + 100 * MS)[0]
+    np.testing.assert_array_equal(done.joint_pos, frames[13].joint_pos)
+    assert sup.mode == TRACKING and [c.new for c in sup.changes] == [TRACKING]
+
+
 def test_receiver_fills_what_the_sender_left_out():
     """Frames sent without velocities or body poses get them: differences of consecutive frames, and FK equal to the clip's."""
     from omniclone.teleop.receiver import Receiver, ReceiverConfig
