@@ -14,9 +14,8 @@ import numpy as np
 from omniclone.embodiment.bodies import HAND_INDICES
 from omniclone.embodiment.task_layout import TaskLayout
 from omniclone.sim.task_success import TaskOutcome, task_outcome
-from omniclone.tasks.grasp import home_wrists, right_hand_grasp
-from omniclone.tasks.operator import ScriptedOperator
-from omniclone.tasks.plan import RIGHT, plan_task
+from omniclone.tasks.operator import ScriptedOperator, operator_for
+from omniclone.tasks.plan import RIGHT
 
 SETTLE_S: float = 0.5
 
@@ -40,7 +39,7 @@ def run_scripted_episode(layout: TaskLayout, controller, sim, operator: Scripted
     """The operator's episode of `layout` tracked by `controller` on a task-scene `sim` (built for the controller's actuation);
     `reference_delay`: ticks between the operator sending a frame and the robot tracking it (0: the next tick)."""
     if operator is None:
-        operator = ScriptedOperator(plan_task(layout, right_hand_grasp(layout.object_edge), *home_wrists()))
+        operator = operator_for(layout)
     plan = operator.plan
     fps = plan.targets.fps
     horizon = int(getattr(controller, "horizon", 0))

@@ -1,7 +1,8 @@
 """`omniclone task eval`: a VLA policy's success rate on a task scene, through `vla-serve`'s own loop.
 
-Each trial draws a layout (seed + trial number), resets the simulated G1 standing in front of it, and
-serves the policy with `vla.serve.VLAServer` — chunk executor, FK bridge, tracker, at 50 Hz in real time
+Each trial draws a layout (seed + trial number), resets the simulated G1 in front of it where the scripted
+operator's demonstration of that layout begins (`operator.operator_for(layout).frame(0)`, the pose the recorded
+episodes start in: slightly crouched, arms at the sides), and serves the policy with `vla.serve.VLAServer` — chunk executor, FK bridge, tracker, at 50 Hz in real time
 — until the task's success rule has held for `hold_s` or `max_seconds` pass. The trial's verdict is the
 success rule at its end; its time to success is when that final holding began.
 """
@@ -14,6 +15,7 @@ from dataclasses import asdict, dataclass
 from typing import Callable
 
 from omniclone.embodiment.task_layout import TASK_NAMES, sample_layout
+from omniclone.tasks.operator import operator_for
 
 POLL_S: float = 0.1
 
@@ -70,10 +72,12 @@ def evaluate_policy(settings: EvalSettings, progress: Callable[[int, int, TrialR
     backend.connect()
     results: list[TrialResult] = []
     started = time.perf_counter()
+    demonstrator = None  # the scripted operator of the latest layout: its IK solvers are reused
     try:
         for i in range(settings.trials):
             layout = sample_layout(settings.task, settings.seed + i)
-            backend.reset_pose(None, layout=layout)
+            demonstrator = operator_for(layout, *(() if demonstrator is None else (demonstrator.realiser, demonstrator.kinematics)))
+            backend.reset_pose(demonstrator.frame(0), layout=layout)
             server = VLAServer(ServeConfig(executor=executor, task=layout.task_string, log_ticks=False), policy, backend, controller,
                                controller_name=controller_name, status_stream=None)
             result = _trial(server, backend, layout.seed, settings)

@@ -22,7 +22,9 @@ from omniclone.embodiment.g1 import NUM_JOINTS
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.retarget.ik import IKState
 from omniclone.runtime.reference import estimate_velocities
-from omniclone.tasks.plan import RIGHT, TaskPlan
+from omniclone.embodiment.task_layout import TaskLayout
+from omniclone.tasks.grasp import home_wrists, right_hand_grasp
+from omniclone.tasks.plan import RIGHT, TaskPlan, plan_task
 
 FEEDBACK_GAIN: float = 3.0  # 1/s: the offset follows the tracking error with a 0.33 s time constant
 MAX_CORRECTION: float = 0.2  # m the operator shifts its own wrist target at most (the tracker errs most in a deep squat)
@@ -212,3 +214,9 @@ class ScriptedOperator:
         estimate_velocities(out, self._previous)
         self._previous = out
         return out
+
+
+def operator_for(layout: TaskLayout, realiser: Realiser | None = None, kinematics: FrameKinematics | None = None) -> ScriptedOperator:
+    """The scripted operator of `layout`'s episode: the right hand's power grasp from the default pose's wrists, realised
+    (~2 s; pass the IK solvers of an earlier operator to reuse them). Its `frame(0)` is where the episode begins."""
+    return ScriptedOperator(plan_task(layout, right_hand_grasp(layout.object_edge), *home_wrists()), realiser=realiser, kinematics=kinematics)

@@ -33,9 +33,8 @@ from omniclone.embodiment.bodies import HAND_INDICES
 from omniclone.embodiment.task_layout import TASK_NAMES, TaskLayout
 from omniclone.embodiment.timing import POLICY_HZ
 from omniclone.motion.frame import ReferenceFrame
-from omniclone.tasks.grasp import home_wrists, right_hand_grasp
-from omniclone.tasks.operator import ScriptedOperator
-from omniclone.tasks.plan import RIGHT, plan_task
+from omniclone.tasks.operator import ScriptedOperator, operator_for
+from omniclone.tasks.plan import RIGHT
 
 SETTLE_S: float = 0.5  # recorded after the plan ends, so the released cube comes to rest before the episode is scored
 WALL_TIME_LIMIT: float = 6.0  # x the episode's simulated length: record_loop's own limit, in case the robot stalls
@@ -72,7 +71,6 @@ class OperatorStream:
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._thread: threading.Thread | None = None
-        self._home = home_wrists()
         self._realiser = None  # the IK solvers, built once (`ScriptedOperator`)
         self._kinematics = None
         self._pending: tuple[ScriptedOperator, ReferenceFrame] | None = None  # the planned episode and its first frame
@@ -87,8 +85,7 @@ class OperatorStream:
         so nothing it sends reaches the new episode."""
         with self._lock:
             self.operator = None
-        plan = plan_task(layout, right_hand_grasp(layout.object_edge), *self._home)
-        operator = ScriptedOperator(plan, realiser=self._realiser, kinematics=self._kinematics)
+        operator = operator_for(layout, self._realiser, self._kinematics)
         self._realiser, self._kinematics = operator.realiser, operator.kinematics
         self._pending = (operator, operator.frame(0))
         return self._pending[1]

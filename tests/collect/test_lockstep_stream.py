@@ -19,16 +19,28 @@ from tests.helpers import swaying_clip
 FRAMES = 60
 
 
-def test_a_lockstep_loop_waits_for_each_frame_of_a_slow_sender():
-    source = UdpFrameSource(("127.0.0.1", 0), key=None, buffer=1, stale_timeout_s=5.0)
+def _lockstep_follower(stale_timeout_s: float):
+    """A lock-step loop on the simulated G1 following a one-frame UDP FIFO, and a sender to it (not started)."""
+    source = UdpFrameSource(("127.0.0.1", 0), key=None, buffer=1, stale_timeout_s=stale_timeout_s)
     address = source.open()
     backend = SimBackend(camera="none")
     backend.connect()
     samples = SampleQueue(lockstep=True)
     loop = ControlLoop(backend, JointReplayController(), CommandBuffer(), TargetLimits(), samples, lockstep=True,
                        follow=source.follow(ramp_s=0.0))
+    return source, backend, samples, loop, Sender(address)
+
+
+def _close(source, backend, loop, sender) -> None:
+    loop.stop()
+    source.stop()
+    backend.disconnect()
+    sender.close()
+
+
+def test_a_lockstep_loop_waits_for_each_frame_of_a_slow_sender():
+    source, backend, samples, loop, sender = _lockstep_follower(stale_timeout_s=5.0)
     clip = swaying_clip(seconds=FRAMES / 50 + 1)
-    sender = Sender(address)
     rng = random.Random(0)
     stop = threading.Event()
 
@@ -59,10 +71,7 @@ def test_a_lockstep_loop_waits_for_each_frame_of_a_slow_sender():
         stop.set()
         thread.join(timeout=2.0)
     finally:
-        loop.stop()
-        source.stop()
-        backend.disconnect()
-        sender.close()
+        _close(source, backend, loop, sender)
     counters = source.buffer.counters
     # Every tick after the first released the frame the operator sent in answer to the tick before: none was held
     # or skipped, although the sender took up to 30 ms per frame against the loop's free-running lock-step ticks.
@@ -77,15 +86,8 @@ def test_after_an_episode_reset_the_first_tick_waits_for_the_streams_next_frame_
     from omniclone.collect.control_loop import LOCKSTEP_AHEAD, LOCKSTEP_FRAME_WAIT_S
     from omniclone.collect.omniclone_g1 import episode_start_pose
 
-    source = UdpFrameSource(("127.0.0.1", 0), key=None, buffer=1, stale_timeout_s=30.0)
-    address = source.open()
-    backend = SimBackend(camera="none")
-    backend.connect()
-    samples = SampleQueue(lockstep=True)
-    loop = ControlLoop(backend, JointReplayController(), CommandBuffer(), TargetLimits(), samples, lockstep=True,
-                       follow=source.follow(ramp_s=0.0))
+    source, backend, samples, loop, sender = _lockstep_follower(stale_timeout_s=30.0)
     clip = swaying_clip(seconds=2.0)
-    sender = Sender(address)
 
     def send(frame):
         now = time.monotonic_ns()
@@ -113,10 +115,7 @@ def test_after_an_episode_reset_the_first_tick_waits_for_the_streams_next_frame_
         send(first)
         sample = samples.next(timeout=5.0, complete_until=lambda: None)
     finally:
-        loop.stop()
-        source.stop()
-        backend.disconnect()
-        sender.close()
+        _close(source, backend, loop, sender)
     assert sample is not None
     np.testing.assert_allclose(sample.state.root_pos[:2], [0.0, 0.0], atol=1e-9)  # the reset pose, at the origin
     np.testing.assert_allclose(sample.command.joint_pos, first.joint_pos, atol=1e-9)  # it tracks the frame sent after the reset
