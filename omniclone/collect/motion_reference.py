@@ -61,6 +61,7 @@ class MotionReference:
         self._first_pass = k // self.clip.num_frames if self.loop else 0
         self._frames = {}
         self.supervisor = ReferenceSupervisor(self.config, state, self.kinematics)
+        self.supervisor.restart_from(robot_time_ns(state), state)  # the ramp into the clip starts at the robot's pose
 
     def _frame(self, k: int) -> ReferenceFrame:
         """The clip's frame k ticks after the start of playback (looped passes continue where the last ended)."""

@@ -97,3 +97,25 @@ def test_a_followed_clip_played_faster_advances_speed_frames_per_tick(tmp_path):
             assert np.linalg.norm(window[0].root_lin_vel[:2]) == pytest.approx(1.0, rel=0.05)  # twice the clip's 0.5 m/s
     finally:
         teleop.disconnect()
+
+
+def test_the_ramp_into_a_followed_clip_starts_at_the_robots_pose_and_runs_on_its_clock(tmp_path):
+    path = tmp_path / "walk.npz"
+    save_motion(swaying_clip(seconds=3.0), path)
+    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(motion=str(path)))
+    teleop.connect()
+    try:
+        provider = live_source().follow(ramp_s=0.1)
+        clip = live_source().clip
+        crouched = clip.frame(0)
+        crouched.joint_pos = crouched.joint_pos.copy()
+        crouched.joint_pos[[3, 9]] += 0.4  # both knees bent further than the clip's
+        state = replace(G1Sim(G1SimConfig(with_head=False)).reset(crouched), time=5.0)
+        provider.begin(state, np.zeros(12), HORIZON)
+        first = provider.reference(None, state, np.zeros(12), HORIZON)[0]
+        np.testing.assert_allclose(first.joint_pos, crouched.joint_pos, atol=1e-9)  # from the robot's pose, not the standing pose
+        for k in range(1, 6):  # 0.1 s of the robot's clock later the ramp is over: the clip itself
+            window = provider.reference(None, replace(state, time=5.0 + 0.02 * k), np.zeros(12), HORIZON)
+        np.testing.assert_allclose(window[0].joint_pos, clip.joint_pos[5], atol=1e-9)
+    finally:
+        teleop.disconnect()
