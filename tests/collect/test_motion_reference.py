@@ -19,15 +19,21 @@ from tests.helpers import swaying_clip
 HORIZON = 8
 
 
+def _playing(tmp_path, clip, **options) -> OmniCloneTeleop:
+    """The motion-file teleoperator playing `clip` (saved under tmp_path), connected."""
+    path = tmp_path / "clip.npz"
+    save_motion(clip, path)
+    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(motion=str(path), **options))
+    teleop.connect()
+    return teleop
+
+
 def _state_at(base, t: float, x: float, y: float, yaw: float):
     return replace(base, time=t, root_pos=np.array([x, y, base.root_pos[2]]), root_quat=rot.yaw_to_quat(np.array(yaw)))
 
 
 def test_followed_clip_is_placed_at_the_robot_advances_one_frame_per_tick_and_looks_ahead(tmp_path):
-    path = tmp_path / "walk.npz"
-    save_motion(swaying_clip(seconds=3.0, speed=0.5, yaw_rate=0.3), path)
-    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(motion=str(path)))
-    teleop.connect()
+    teleop = _playing(tmp_path, swaying_clip(seconds=3.0, speed=0.5, yaw_rate=0.3))
     try:
         source = live_source()
         assert source is teleop.source
@@ -62,10 +68,7 @@ def test_followed_clip_is_placed_at_the_robot_advances_one_frame_per_tick_and_lo
 
 
 def test_a_looped_clip_continues_where_its_last_pass_ended(tmp_path):
-    path = tmp_path / "walk.npz"
-    save_motion(swaying_clip(seconds=1.0, speed=0.5, yaw_rate=0.0), path)
-    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(motion=str(path), loop=True))
-    teleop.connect()
+    teleop = _playing(tmp_path, swaying_clip(seconds=1.0, speed=0.5, yaw_rate=0.0), loop=True)
     try:
         provider = teleop.source.follow(ramp_s=0.0)
         clip = teleop.source.clip
@@ -79,10 +82,7 @@ def test_a_looped_clip_continues_where_its_last_pass_ended(tmp_path):
 
 
 def test_a_followed_clip_played_faster_advances_speed_frames_per_tick(tmp_path):
-    path = tmp_path / "walk.npz"
-    save_motion(swaying_clip(seconds=2.0, speed=0.5, yaw_rate=0.3), path)
-    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(motion=str(path), speed=2.0, loop=False))
-    teleop.connect()
+    teleop = _playing(tmp_path, swaying_clip(seconds=2.0, speed=0.5, yaw_rate=0.3), speed=2.0, loop=False)
     try:
         provider = teleop.source.follow(ramp_s=0.0)
         clip = teleop.source.clip
@@ -100,10 +100,7 @@ def test_a_followed_clip_played_faster_advances_speed_frames_per_tick(tmp_path):
 
 
 def test_the_ramp_into_a_followed_clip_starts_at_the_robots_pose_and_runs_on_its_clock(tmp_path):
-    path = tmp_path / "walk.npz"
-    save_motion(swaying_clip(seconds=3.0), path)
-    teleop = OmniCloneTeleop(OmniCloneTeleopConfig(motion=str(path)))
-    teleop.connect()
+    teleop = _playing(tmp_path, swaying_clip(seconds=3.0))
     try:
         provider = live_source().follow(ramp_s=0.1)
         clip = live_source().clip
