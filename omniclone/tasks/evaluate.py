@@ -76,7 +76,7 @@ def evaluate_policy(settings: EvalSettings, progress: Callable[[int, int, TrialR
     try:
         for i in range(settings.trials):
             layout = sample_layout(settings.task, settings.seed + i)
-            demonstrator = operator_for(layout, *(() if demonstrator is None else (demonstrator.realiser, demonstrator.kinematics)))
+            demonstrator = operator_for(layout, demonstrator)
             backend.reset_pose(demonstrator.frame(0), layout=layout)
             server = VLAServer(ServeConfig(executor=executor, task=layout.task_string, log_ticks=False), policy, backend, controller,
                                controller_name=controller_name, status_stream=None)

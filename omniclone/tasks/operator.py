@@ -19,10 +19,10 @@ from omniclone.embodiment import head as H
 from omniclone.embodiment.bodies import BODY_INDEX, HANDS
 from omniclone.embodiment.frame_kinematics import FrameKinematics
 from omniclone.embodiment.g1 import NUM_JOINTS
+from omniclone.embodiment.task_layout import TaskLayout
 from omniclone.motion.frame import ReferenceFrame
 from omniclone.retarget.ik import IKState
 from omniclone.runtime.reference import estimate_velocities
-from omniclone.embodiment.task_layout import TaskLayout
 from omniclone.tasks.grasp import home_wrists, right_hand_grasp
 from omniclone.tasks.plan import RIGHT, TaskPlan, plan_task
 
@@ -216,7 +216,9 @@ class ScriptedOperator:
         return out
 
 
-def operator_for(layout: TaskLayout, realiser: Realiser | None = None, kinematics: FrameKinematics | None = None) -> ScriptedOperator:
+def operator_for(layout: TaskLayout, previous: ScriptedOperator | None = None) -> ScriptedOperator:
     """The scripted operator of `layout`'s episode: the right hand's power grasp from the default pose's wrists, realised
-    (~2 s; pass the IK solvers of an earlier operator to reuse them). Its `frame(0)` is where the episode begins."""
-    return ScriptedOperator(plan_task(layout, right_hand_grasp(layout.object_edge), *home_wrists()), realiser=realiser, kinematics=kinematics)
+    (~2 s), with the IK solvers of a `previous` operator where one is given. Its `frame(0)` is where the episode begins."""
+    return ScriptedOperator(plan_task(layout, right_hand_grasp(layout.object_edge), *home_wrists()),
+                            realiser=previous.realiser if previous is not None else None,
+                            kinematics=previous.kinematics if previous is not None else None)

@@ -71,8 +71,7 @@ class OperatorStream:
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._thread: threading.Thread | None = None
-        self._realiser = None  # the IK solvers, built once (`ScriptedOperator`)
-        self._kinematics = None
+        self._planned: ScriptedOperator | None = None  # the latest episode's operator (its IK solvers are reused)
         self._pending: tuple[ScriptedOperator, ReferenceFrame] | None = None  # the planned episode and its first frame
         self._last_k = -1
         self._stale = None  # the robot's state object when the episode began (the last tick before its reset)
@@ -85,8 +84,7 @@ class OperatorStream:
         so nothing it sends reaches the new episode."""
         with self._lock:
             self.operator = None
-        operator = operator_for(layout, self._realiser, self._kinematics)
-        self._realiser, self._kinematics = operator.realiser, operator.kinematics
+        operator = self._planned = operator_for(layout, self._planned)
         self._pending = (operator, operator.frame(0))
         return self._pending[1]
 
